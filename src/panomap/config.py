@@ -1,0 +1,188 @@
+"""panomap's configuration: pydantic models whose field names are the YAML keys.
+
+Units are part of the names (``max_range_m``). An unknown or misspelt key is an error that names
+the key and the closest valid one, so a typo never silently falls back to a default.
+Each section belongs to one concern; the owning package documents what its fields do.
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from panomap.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).parent / "configs"
+
+
+class Section(BaseModel):
+    """A config section: unknown keys are refused, assignments are validated."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class DataConfig(Section):
+    min_range_m: float = Field(1.5, ge=0.0, description="Drop returns closer than this (ego car).")
+    max_range_m: float = Field(80.0, gt=0.0, description="Drop returns farther than this.")
+    remove_dynamic: bool = Field(True, description="Drop outliers (raw 1) and moving classes.")
+    max_scans: int | None = Field(None, ge=1, description="Use only the first N scans.")
+
+
+class ModelConfig(Section):
+    encoding: Literal["fourier", "positional", "learnable_fourier", "none"] = "fourier"
+    fourier_sigma: float = Field(8.0, gt=0.0, description="Std of B in cycles per unit cube.")
+    num_frequencies: int = Field(128, ge=1, description="Rows m of B.")
+    positional_levels: int = Field(10, ge=1)
+    hidden_dim: int = Field(256, ge=1)
+    num_hidden_layers: int = Field(4, ge=1)
+    activation: Literal["relu", "sine"] = "relu"
+    num_classes: int = Field(20, ge=2)
+
+
+class SamplingConfig(Section):
+    keyframe_every: int = Field(3, ge=1, description="Every n-th scan is a keyframe.")
+    surface_points_per_iter: int = Field(140_000, ge=1, description="N_g of the paper.")
+    instance_points_per_iter: int = Field(6_000, ge=0, description="n_o of the paper.")
+    replay_old_fraction: float = Field(0.75, ge=0.0, le=1.0)
+    off_surface_global: float = Field(0.55, ge=0.0, le=1.0, description="lambda_g")
+    off_surface_local: float = Field(0.35, ge=0.0, le=1.0, description="lambda_l")
+    off_surface_near: float = Field(0.10, ge=0.0, le=1.0, description="lambda_n")
+    near_surface_sigma_m: float = Field(0.05, gt=0.0, description="sigma_h, in world metres.")
+    replay_voxel_size_m: float = Field(0.2, gt=0.0)
+    replay_max_points: int = Field(2_000_000, ge=1)
+
+    @model_validator(mode="after")
+    def _fractions_sum_to_one(self) -> SamplingConfig:
+        total = self.off_surface_global + self.off_surface_local + self.off_surface_near
+        if abs(total - 1.0) > 1e-6:
+            raise ValueError(
+                f"off_surface_global + off_surface_local + off_surface_near must be 1, not {total:g}"
+            )
+        return self
+
+
+class LossConfig(Section):
+    eikonal_weight: float = Field(0.1, ge=0.0)
+    surface_weight: float = Field(3.0, ge=0.0)
+    normal_weight: float = Field(0.1, ge=0.0)
+    off_surface_weight: float = Field(0.1, ge=0.0)
+    off_surface_alpha: float = Field(100.0, gt=0.0, description="alpha of psi = exp(-alpha|F|)")
+    semantic_weight: float = Field(0.1, ge=0.0)
+
+
+class TrainConfig(Section):
+    iterations_per_keyframe: int = Field(30, ge=1, description="The paper's 'epochs'.")
+    learning_rate: float = Field(1e-4, gt=0.0)
+    checkpoint_every_keyframes: int = Field(10, ge=1)
+    seed: int = 0
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    num_threads: int | None = Field(None, ge=1, description="torch CPU threads; None = torch's.")
+
+
+class SceneConfig(Section):
+    bounds_min_m: tuple[float, float, float] | None = Field(
+        None, description="G_min; None = from the poses plus max_range_m."
+    )
+    bounds_max_m: tuple[float, float, float] | None = None
+
+
+class MeshConfig(Section):
+    resolution_m: float = Field(0.2, gt=0.0)
+    color_by: Literal["nearest", "field"] = "nearest"
+    coarse_to_fine: bool = True
+    query_chunk_points: int = Field(262_144, ge=1024)
+
+
+class EvalConfig(Section):
+    threshold_m: float = Field(0.5, gt=0.0)
+    num_sample_points: int = Field(1_000_000, ge=1)
+
+
+class InstanceConfig(Section):
+    min_points: int = Field(100, ge=1, description="Skip cars seen with fewer points.")
+    prior_path: str = Field("priors/car.pt", description="The trained category prior.")
+
+
+class Config(Section):
+    data: DataConfig = DataConfig()
+    scene: SceneConfig = SceneConfig()
+    model: ModelConfig = ModelConfig()
+    sampling: SamplingConfig = SamplingConfig()
+    loss: LossConfig = LossConfig()
+    train: TrainConfig = TrainConfig()
+    mesh: MeshConfig = MeshConfig()
+    eval: EvalConfig = EvalConfig()
+    instance: InstanceConfig = InstanceConfig()
+
+
+def _section_fields(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
+    """The valid field names at ``loc`` (the path of the offending key's parent)."""
+    for part in loc:
+        field = model.model_fields.get(str(part))
+        if field is None or not isinstance(field.annotation, type):
+            return []
+        if not issubclass(field.annotation, BaseModel):
+            return []
+        model = field.annotation
+    return list(model.model_fields)
+
+
+def _explain(err: ValidationError, source: str) -> str:
+    first = err.errors()[0]
+    loc = tuple(first["loc"])
+    key = ".".join(str(p) for p in loc)
+    if first["type"] == "extra_forbidden":
+        valid = _section_fields(Config, loc[:-1])
+        close = difflib.get_close_matches(str(loc[-1]), valid, n=1, cutoff=0.5)
+        hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys are {', '.join(valid)}."
+        return f"{source}: unknown key '{key}'{hint}"
+    where = f"'{key}'" if key else "the config"
+    return f"{source}: {where} is invalid: {first['msg']}."
+
+
+def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
+    """Validate a plain dict (e.g. parsed YAML) into a :class:`Config`."""
+    try:
+        return Config.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_explain(err, source)) from None
+
+
+def resolve_config_path(name_or_path: str | Path) -> Path:
+    """A path as given, or a preset name from ``configs/`` (e.g. ``cpu`` or ``paper.yaml``)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    preset = CONFIG_DIR / (path.name if path.suffix else f"{path.name}.yaml")
+    if preset.is_file():
+        return preset
+    presets = ", ".join(sorted(p.stem for p in CONFIG_DIR.glob("*.yaml")))
+    raise ConfigError(f"{name_or_path}: no such config file or preset (presets: {presets}).")
+
+
+def load_config(name_or_path: str | Path | None = None) -> Config:
+    """Load a YAML config (path or preset name); ``None`` gives the defaults."""
+    if name_or_path is None:
+        return Config()
+    path = resolve_config_path(name_or_path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: is not valid YAML ({err.__class__.__name__}).") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: must hold a mapping of sections, not {type(data).__name__}.")
+    return config_from_dict(data, source=str(path))
+
+
+def dump_config(cfg: Config, path: Path | None = None) -> str:
+    """The config as YAML with every field; written to ``path`` when given (atomically)."""
+    text = yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+    if path is not None:
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return text
