@@ -1,0 +1,1 @@
+"""Evaluation: reconstruction metrics (paper and PRBonn protocols), mIoU and map memory."""
