@@ -3,17 +3,23 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.table import Table
 
 config_app = typer.Typer(help="Show or write configs.", no_args_is_help=True)
 
 
 @config_app.command("dump")
 def config_dump(
-    out: Path = typer.Option(None, "--out", "-o", help="Write here instead of printing."),
-    config: str = typer.Option(None, "--config", "-c", help="A preset name or YAML path."),
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write here instead of printing.")
+    ] = None,
+    config: Annotated[
+        str | None, typer.Option("--config", "-c", help="A preset name or YAML path.")
+    ] = None,
 ) -> None:
     """Write the resolved config (the defaults unless --config is given) as YAML."""
     from panomap.config import dump_config, load_config
@@ -25,5 +31,68 @@ def config_dump(
         Console().print(f"wrote {out}")
 
 
+def info(
+    path: Annotated[Path, typer.Argument(help="A SemanticKITTI root or a folder of scans.")],
+    sequence: Annotated[
+        str, typer.Option("--sequence", "-s", help="SemanticKITTI sequence.")
+    ] = "00",
+    dataloader: Annotated[
+        str | None,
+        typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti or folder."),
+    ] = None,
+) -> None:
+    """Summarise a dataset: scans, points, labels, class histogram, trajectory and bounds."""
+    import numpy as np
+    from tqdm import tqdm
+
+    from panomap.io import open_dataset
+    from panomap.io.labels import raw_name
+    from panomap.io.poses import trajectory_length_m
+
+    ds = open_dataset(path, sequence=sequence, dataloader=dataloader)
+    # Every scan is read once: that validates its content (NaN, labels) and gives exact bounds.
+    counts, lo, hi, first_labelled = [], np.full(3, np.inf), np.full(3, -np.inf), None
+    for i in tqdm(range(len(ds)), desc="reading scans", unit="scan", leave=False):
+        scan = ds[i]
+        counts.append(len(scan))
+        world = scan.points_world()
+        lo, hi = np.minimum(lo, world.min(axis=0)), np.maximum(hi, world.max(axis=0))
+        if first_labelled is None and scan.has_labels:
+            first_labelled = scan
+    poses = ds.poses
+    table = Table(title=f"panomap info: {path}", show_header=False)
+    table.add_column("what", style="bold")
+    table.add_column("value")
+    table.add_row("format", type(ds).name)
+    table.add_row("scans", str(len(ds)))
+    table.add_row("mean points per scan", f"{np.mean(counts):,.0f}")
+    table.add_row("labelled scans", str(ds.num_labelled()))
+    table.add_row("trajectory length", f"{trajectory_length_m(poses):.3f} m")
+    table.add_row("trajectory bounds", _bounds(poses[:, :3, 3].min(0), poses[:, :3, 3].max(0)))
+    table.add_row("point bounds (world)", _bounds(lo, hi))
+    console = Console()
+    console.print(table)
+    if first_labelled is None:
+        console.print("no scan carries labels, so there is no class histogram.")
+        return
+    ids, n = np.unique(first_labelled.semantic, return_counts=True)
+    hist = Table(title=f"classes in scan {first_labelled.index} ({first_labelled.path.name})")
+    for col in ("raw id", "class", "points", "share"):
+        hist.add_column(col, justify="left" if col == "class" else "right")
+    for rid, cnt in zip(ids.tolist(), n.tolist(), strict=True):
+        hist.add_row(str(rid), raw_name(rid), str(cnt), f"{100 * cnt / n.sum():.1f} %")
+    distinct = np.unique(first_labelled.instance)
+    hist.caption = f"{distinct.size} distinct instance ids ({int((distinct > 0).sum())} objects)"
+    console.print(hist)
+
+
+def _bounds(lo, hi) -> str:
+    def vec(v) -> str:
+        return "[" + ", ".join(f"{x:.2f}" for x in v) + "]"
+
+    return f"{vec(lo)} .. {vec(hi)} m"
+
+
 def register(app: typer.Typer) -> None:
+    app.command("info")(info)
     app.add_typer(config_app, name="config")
