@@ -14,3 +14,25 @@ def kitti_mini() -> Path:
     """The 6 real KITTI seq-00 scans in ../shared (3 labelled); missing is a failure, not a skip."""
     assert KITTI_MINI.is_dir(), f"{KITTI_MINI} is missing: the real-data tests need ../shared"
     return KITTI_MINI
+
+
+@pytest.fixture()
+def kitti_copy(kitti_mini: Path, tmp_path: Path) -> Path:
+    """A writable copy of frames 0-2 of the real sequence (all labelled), to break in tests.
+
+    Returns the dataset root; the sequence is ``root/sequences/00``.
+    """
+    import shutil
+
+    src = kitti_mini / "sequences" / "00"
+    dst = tmp_path / "kitti" / "sequences" / "00"
+    (dst / "velodyne").mkdir(parents=True)
+    (dst / "labels").mkdir()
+    for i in range(3):
+        shutil.copyfile(src / "velodyne" / f"{i:06d}.bin", dst / "velodyne" / f"{i:06d}.bin")
+        shutil.copyfile(src / "labels" / f"{i:06d}.label", dst / "labels" / f"{i:06d}.label")
+    shutil.copyfile(src / "calib.txt", dst / "calib.txt")
+    for name in ("poses.txt", "times.txt"):
+        lines = (src / name).read_text().splitlines()[:3]
+        (dst / name).write_text("\n".join(lines) + "\n")
+    return tmp_path / "kitti"
