@@ -1,0 +1,82 @@
+"""Config: YAML keys are field names, typos name the closest key, dump round-trips."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from panomap.config import Config, config_from_dict, dump_config, load_config
+from panomap.errors import ConfigError
+
+
+@pytest.mark.parametrize(
+    ("data", "expect"),
+    [
+        ({"data": {"max_rang_m": 3}}, "unknown key 'data.max_rang_m'; did you mean 'max_range_m'?"),
+        ({"dat": {}}, "unknown key 'dat'; did you mean 'data'?"),
+        ({"train": {"learning_rte": 1e-3}}, "did you mean 'learning_rate'?"),
+    ],
+)
+def test_unknown_key_names_the_closest(data, expect):
+    with pytest.raises(ConfigError) as err:
+        config_from_dict(data)
+    assert expect in str(err.value)
+
+
+def test_unknown_key_far_from_everything_lists_valid_keys():
+    with pytest.raises(ConfigError, match="valid keys are .*max_range_m"):
+        config_from_dict({"data": {"zzzzzz": 1}})
+
+
+def test_invalid_values_name_the_key():
+    with pytest.raises(ConfigError, match="'data.max_range_m' is invalid"):
+        config_from_dict({"data": {"max_range_m": -1}})
+    with pytest.raises(ConfigError, match="must be 1"):
+        config_from_dict({"sampling": {"off_surface_global": 0.9}})
+
+
+def test_yaml_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("data:\n  min_rang_m: 2\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(bad)
+    assert str(bad) in str(err.value) and "'min_range_m'" in str(err.value)
+    bad.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="must hold a mapping"):
+        load_config(bad)
+    bad.write_text("data: [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match="no such config file or preset"):
+        load_config(tmp_path / "missing.yaml")
+
+
+def test_partial_yaml_overrides_only_its_keys(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("data:\n  max_range_m: 40.0\n")
+    cfg = load_config(path)
+    assert cfg.data.max_range_m == 40.0
+    assert cfg.data.min_range_m == Config().data.min_range_m
+
+
+def test_dump_round_trips_through_load(tmp_path):
+    cfg = config_from_dict({"data": {"max_range_m": 33.0}, "train": {"seed": 7}})
+    path = tmp_path / "dumped.yaml"
+    text = dump_config(cfg, path)
+    assert path.read_text() == text
+    assert load_config(path) == cfg
+    assert yaml.safe_load(text)["data"]["max_range_m"] == 33.0
+
+
+def test_cli_config_dump_writes_loadable_defaults(tmp_path):
+    out = tmp_path / "defaults.yaml"
+    res = subprocess.run([sys.executable, "-m", "panomap.cli", "config", "dump", "--out", str(out)],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert load_config(out) == Config()
+    res = subprocess.run([sys.executable, "-m", "panomap.cli", "config", "dump"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and config_from_dict(yaml.safe_load(res.stdout)) == Config()
