@@ -1,0 +1,1 @@
+"""Mesh extraction: the paper's anisotropic grid, coarse-to-fine marching cubes, colours, PLY."""

@@ -1,0 +1,178 @@
+"""Marching cubes over the paper's grid, dense or coarse-to-fine, in bounded-memory tiles.
+
+The grid is cut into x/y tiles that share one node row, so memory depends on the tile size and
+not on the scene or the resolution. In a tile, coarse-to-fine evaluates the field on a lattice
+``coarse_factor`` times coarser than the target, then halves the step level by level, keeping only
+cells that can hold the zero level: a sign change across the cell's corners, or all corners
+within ``safety`` x the cell diagonal of zero (a 1-Lipschitz SDF crossing the cell cannot be
+farther than that from any corner). The finest kept cells are exactly the cells dense marching
+cubes would turn into triangles, and their corner values are the same numbers, so both modes give
+the same surface; coarse-to-fine just never queries the empty space.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from panomap.mesh.grid import Grid
+
+SdfFn = Callable[[np.ndarray], np.ndarray]
+
+_CORNERS = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+
+
+@dataclass
+class MeshResult:
+    vertices: np.ndarray  # (V, 3) float64 world metres
+    faces: np.ndarray  # (F, 3) int64
+    num_queries: int
+    seconds: float
+
+
+class _Field:
+    """Chunked, counted queries of ``sdf_fn``."""
+
+    def __init__(self, sdf_fn: SdfFn, chunk: int) -> None:
+        self.sdf_fn, self.chunk, self.count = sdf_fn, int(chunk), 0
+
+    def __call__(self, xyz: np.ndarray) -> np.ndarray:
+        out = np.empty(len(xyz), dtype=np.float32)
+        for s in range(0, len(xyz), self.chunk):
+            part = np.asarray(self.sdf_fn(xyz[s:s + self.chunk]), dtype=np.float32).reshape(-1)
+            out[s:s + self.chunk] = part
+        self.count += len(xyz)
+        return out
+
+
+class _Tile:
+    """One x/y tile: a node volume at full resolution in which unqueried nodes are NaN."""
+
+    def __init__(self, grid: Grid, start: np.ndarray, cells: np.ndarray, pad_to: int) -> None:
+        self.grid, self.start, self.cells = grid, start, cells  # cells: real cells per axis
+        padded = -(-cells // pad_to) * pad_to
+        self.values = np.full(tuple(padded + 1), np.nan, dtype=np.float32)
+
+    def fill(self, field: _Field, ijk: np.ndarray) -> None:
+        """Query the nodes ``ijk`` (local indices) that are not known yet."""
+        vals = self.values[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
+        todo = ijk[np.isnan(vals)]
+        if len(todo):
+            g = todo + self.start
+            self.values[todo[:, 0], todo[:, 1], todo[:, 2]] = field(self.grid.nodes(*g.T))
+
+    def corner_values(self, cells: np.ndarray, step: int) -> np.ndarray:
+        """(C, 8) values at the corners of cells (origins in nodes, size ``step`` nodes)."""
+        c = cells[:, None, :] + step * _CORNERS[None]
+        return self.values[c[..., 0], c[..., 1], c[..., 2]]
+
+
+def _active(vals: np.ndarray, diag_m: float, safety: float) -> np.ndarray:
+    lo, hi = vals.min(axis=1), vals.max(axis=1)
+    crossing = (lo <= 0) & (hi >= 0)
+    near = np.abs(vals).max(axis=1) <= safety * diag_m
+    return crossing | near
+
+
+def _unique_nodes(nodes: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Distinct rows of ``nodes``; a boolean volume is much faster than np.unique(axis=0)."""
+    seen = np.zeros(shape, dtype=bool)
+    seen[nodes[:, 0], nodes[:, 1], nodes[:, 2]] = True
+    return np.argwhere(seen)
+
+
+def _lattice(n: np.ndarray, step: int) -> np.ndarray:
+    """All cell origins (or nodes) 0, step, ... < n along each axis, as (K, 3)."""
+    axes = [np.arange(0, int(m), step) for m in n]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+
+def _fine_cells(tile: _Tile, field: _Field, coarse_factor: int, safety: float) -> np.ndarray:
+    """Origins of the full-resolution cells that may hold the surface (coarse-to-fine)."""
+    step = coarse_factor
+    cells = _lattice(np.array(tile.values.shape) - 1, step)
+    while True:
+        corners = (cells[:, None, :] + step * _CORNERS[None]).reshape(-1, 3)
+        nodes = _unique_nodes(corners, tile.values.shape)
+        tile.fill(field, nodes)
+        keep = _active(tile.corner_values(cells, step), tile.grid.step_m * step * np.sqrt(3),
+                       safety)
+        cells = cells[keep]
+        if step == 1 or len(cells) == 0:
+            return cells
+        step //= 2
+        cells = (cells[:, None, :] + step * _CORNERS[None]).reshape(-1, 3)
+
+
+def _tile_mesh(tile: _Tile, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Marching cubes on the tile's real cells listed in ``cells`` (local vertex indices)."""
+    from skimage.measure import marching_cubes
+
+    n = tile.cells
+    cells = cells[np.all(cells < n, axis=1)]
+    if len(cells) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    vol = tile.values[: n[0] + 1, : n[1] + 1, : n[2] + 1]
+    # skimage tests a cell's mask at its far corner (i+1, j+1, k+1); checked in test_mesh_extract.
+    mask = np.zeros(vol.shape, dtype=bool)
+    mask[cells[:, 0] + 1, cells[:, 1] + 1, cells[:, 2] + 1] = True
+    vol = np.where(np.isnan(vol), np.float32(1e3), vol)
+    corners = tile.corner_values(cells, 1)
+    if not np.any((corners.min(axis=1) < 0) & (corners.max(axis=1) >= 0)):
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    verts, faces, _, _ = marching_cubes(vol, level=0.0, mask=mask, allow_degenerate=False)
+    return verts, faces
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray):
+    """Merge vertices shared by neighbouring tiles and drop the triangles that collapse.
+
+    Nodes whose value is exactly 0 give zero-area triangles that only collapse once both tiles'
+    copies of a vertex are merged, so degenerate faces are removed after welding.
+    """
+    import trimesh
+
+    mesh = trimesh.Trimesh(vertices, faces, process=True)
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    return mesh
+
+
+def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
+                 coarse_factor: int = 8, safety: float = 1.5, chunk: int = 262_144,
+                 tile_cells: int = 128, progress: bool = True) -> MeshResult:
+    """The zero level set of ``sdf_fn`` on ``grid`` as a welded triangle mesh in world metres."""
+    from tqdm import tqdm
+
+    if coarse_factor < 1 or coarse_factor & (coarse_factor - 1):
+        raise ValueError(f"coarse_factor must be a power of two, not {coarse_factor}")
+    field = _Field(sdf_fn, chunk)
+    t0 = time.perf_counter()
+    total = np.array(grid.shape) - 1
+    tile_cells = -(-tile_cells // coarse_factor) * coarse_factor
+    starts = _lattice(np.array([total[0], total[1], 1]), tile_cells)
+    all_v, all_f, offset = [], [], 0
+    for s in tqdm(starts, desc="mesh tiles", disable=not progress, leave=False):
+        start = np.array([s[0], s[1], 0])
+        cells = np.minimum(tile_cells, total - start)
+        cells[2] = total[2]
+        tile = _Tile(grid, start, cells, coarse_factor if coarse_to_fine else 1)
+        if coarse_to_fine:
+            fine = _fine_cells(tile, field, coarse_factor, safety)
+        else:
+            fine = _lattice(cells, 1)
+            tile.fill(field, _lattice(cells + 1, 1))
+        verts, faces = _tile_mesh(tile, fine)
+        if len(faces):
+            all_v.append(grid.origin_m + (verts + start) * grid.step_m)
+            all_f.append(faces + offset)
+            offset += len(verts)
+    if not all_f:
+        return MeshResult(np.zeros((0, 3)), np.zeros((0, 3), np.int64), field.count,
+                          time.perf_counter() - t0)
+    mesh = weld(np.concatenate(all_v), np.concatenate(all_f))
+    return MeshResult(np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int64),
+                      field.count, time.perf_counter() - t0)

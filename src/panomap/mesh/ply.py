@@ -1,0 +1,60 @@
+"""A binary PLY with per-vertex colour and class id that Open3D, MeshLab and trimesh open.
+
+Vertices carry ``x y z`` (float32), ``red green blue`` (uchar, the SemanticKITTI colour) and
+``semantic`` (uchar, the training id 0..19). Readers that do not know ``semantic`` skip it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from panomap.errors import DataError
+
+
+def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
+                       colors: np.ndarray, semantic: np.ndarray) -> int:
+    """Write the mesh atomically; returns the file size in bytes."""
+    from plyfile import PlyData, PlyElement
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    vdt = [("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"), ("green", "u1"),
+           ("blue", "u1"), ("semantic", "u1")]
+    v = np.empty(len(vertices), dtype=vdt)
+    for i, key in enumerate("xyz"):
+        v[key] = vertices[:, i]
+    for i, key in enumerate(("red", "green", "blue")):
+        v[key] = colors[:, i]
+    v["semantic"] = semantic
+    f = np.empty(len(faces), dtype=[("vertex_indices", "i4", (3,))])
+    f["vertex_indices"] = faces
+    data = PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")])
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    data.write(str(tmp))
+    os.replace(tmp, path)
+    return path.stat().st_size
+
+
+def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
+    """``vertices``, ``faces``, ``colors`` and ``semantic`` of a PLY written above."""
+    from plyfile import PlyData
+
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: mesh file does not exist.")
+    ply = PlyData.read(str(path))
+    v = ply["vertex"].data
+    names = v.dtype.names
+    if "semantic" not in names:
+        raise DataError(f"{path}: has no per-vertex 'semantic' property.")
+    faces = np.vstack(ply["face"].data["vertex_indices"]) if len(ply["face"].data) else \
+        np.zeros((0, 3), dtype=np.int64)
+    return {
+        "vertices": np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64),
+        "faces": faces.astype(np.int64),
+        "colors": np.stack([v["red"], v["green"], v["blue"]], axis=1),
+        "semantic": np.asarray(v["semantic"]),
+    }

@@ -1,0 +1,35 @@
+"""The semantic PLY reads back, with colours and class ids, in plyfile, Open3D and trimesh."""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+import trimesh
+
+from panomap.io.labels import train_colors
+from panomap.mesh.colour import nearest_labels
+from panomap.mesh.ply import read_semantic_ply, write_semantic_ply
+
+
+def test_ply_round_trip_keeps_colours_and_class_ids(tmp_path):
+    box = trimesh.creation.box(extents=(2, 2, 2))
+    verts, faces = np.asarray(box.vertices), np.asarray(box.faces)
+    # Label the top vertices 'building' (13) and the bottom ones 'road' (9) via nearest map point.
+    map_xyz = np.array([[0, 0, 5.0], [0, 0, -5.0]])
+    ids = nearest_labels(verts, map_xyz, np.array([13, 9]))
+    assert set(ids[verts[:, 2] > 0]) == {13} and set(ids[verts[:, 2] < 0]) == {9}
+    path = tmp_path / "mesh" / "scene.ply"
+    size = write_semantic_ply(path, verts, faces, train_colors(ids), ids)
+    assert size == path.stat().st_size > 0
+
+    back = read_semantic_ply(path)
+    np.testing.assert_allclose(back["vertices"], verts, atol=1e-6)
+    np.testing.assert_array_equal(back["faces"], faces)
+    np.testing.assert_array_equal(back["semantic"], ids)
+    np.testing.assert_array_equal(back["colors"], train_colors(ids))
+
+    o3 = o3d.io.read_triangle_mesh(str(path))
+    assert len(o3.triangles) == len(faces) and o3.has_vertex_colors()
+    np.testing.assert_allclose(np.asarray(o3.vertex_colors) * 255, train_colors(ids), atol=0.5)
+    tm = trimesh.load(path, process=False)
+    np.testing.assert_array_equal(tm.visual.vertex_colors[:, :3], train_colors(ids))
