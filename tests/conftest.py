@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-KITTI_MINI = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "semantickitti_seq00_mini"
+KITTI_MINI = Path(__file__).resolve().parents[2] / "shared" / "data" / "semantickitti_seq00_mini"
 
 
 @pytest.fixture(scope="session")
