@@ -88,7 +88,7 @@ def info(
 
 def _bounds(lo, hi) -> str:
     def vec(v) -> str:
-        return "[" + ", ".join(f"{x:.2f}" for x in v) + "]"
+        return "[" + ", ".join(f"{round(float(x), 2) + 0.0:.2f}" for x in v) + "]"  # no -0.00
 
     return f"{vec(lo)} .. {vec(hi)} m"
 
