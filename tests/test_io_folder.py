@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from panomap.errors import DataError
-from panomap.io import DATALOADERS, open_dataset
+from panomap.io import DATALOADERS, Dataset, open_dataset
 from panomap.io.folder import FolderDataset, write_folder_poses, write_folder_scan
 from panomap.io.poses import read_tum_poses
 from panomap.io.semantic_kitti import SemanticKittiSequence
@@ -37,7 +37,8 @@ def test_round_trip(tmp_path, real_scans, fmt, pose_fmt):
         write_folder_scan(tmp_path, s.index, s.points, s.remission, s.semantic, s.instance, fmt=fmt)
     write_folder_poses(tmp_path, poses, fmt=pose_fmt, times=np.array([0.0, 0.1, 0.2]))
     ds = open_dataset(tmp_path)
-    assert isinstance(ds, FolderDataset) and ds.pose_format == pose_fmt
+    assert isinstance(ds, FolderDataset) and isinstance(ds, Dataset)
+    assert ds.pose_format == pose_fmt
     assert len(ds) == 3 and ds.num_labelled() == 3
     np.testing.assert_allclose(ds.poses, poses, atol=1e-8)
     for s in scans:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from panomap.io import open_dataset
+from panomap.io import Dataset, open_dataset
 from panomap.io.poses import read_calib, read_kitti_poses
 from panomap.io.semantic_kitti import (
     SemanticKittiSequence,
@@ -87,7 +87,7 @@ def test_sequence_names_and_paths(kitti_mini):
                            (seq_dir, "99")):  # a sequence folder itself ignores the name
         assert SemanticKittiSequence(root, sequence).seq_dir == seq_dir
     ds = open_dataset(kitti_mini, sequence="00")
-    assert isinstance(ds, SemanticKittiSequence)
+    assert isinstance(ds, SemanticKittiSequence) and isinstance(ds, Dataset)
     assert ds.times is not None and ds.times[1] == pytest.approx(0.1037359)
 
 
