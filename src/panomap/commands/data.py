@@ -40,6 +40,9 @@ def info(
         str | None,
         typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti or folder."),
     ] = None,
+    max_scans: Annotated[
+        int, typer.Option("--max-scans", min=1, help="Read at most this many scans, evenly spaced.")
+    ] = 200,
 ) -> None:
     """Summarise a dataset: scans, points, labels, class histogram, trajectory and bounds."""
     import numpy as np
@@ -50,9 +53,11 @@ def info(
     from panomap.io.poses import trajectory_length_m
 
     ds = open_dataset(path, sequence=sequence, dataloader=dataloader)
-    # Every scan is read once: that validates its content (NaN, labels) and gives exact bounds.
+    # Each scan read is validated (NaN, labels) and adds to the bounds. A long sequence is sampled
+    # evenly, so that `info` on a 4541-scan KITTI sequence does not read 9 GB.
+    indices = np.unique(np.linspace(0, len(ds) - 1, min(len(ds), max_scans)).astype(int))
     counts, lo, hi, first_labelled = [], np.full(3, np.inf), np.full(3, -np.inf), None
-    for i in tqdm(range(len(ds)), desc="reading scans", unit="scan", leave=False):
+    for i in tqdm(indices, desc="reading scans", unit="scan", leave=False):
         scan = ds[i]
         counts.append(len(scan))
         world = scan.points_world()
@@ -65,6 +70,8 @@ def info(
     table.add_column("value")
     table.add_row("format", type(ds).name)
     table.add_row("scans", str(len(ds)))
+    read = "all scans" if len(indices) == len(ds) else f"{len(indices)} evenly spaced scans"
+    table.add_row("scans read", read)
     table.add_row("mean points per scan", f"{np.mean(counts):,.0f}")
     table.add_row("labelled scans", str(ds.num_labelled()))
     table.add_row("trajectory length", f"{trajectory_length_m(poses):.3f} m")
