@@ -1,0 +1,1 @@
+"""Baselines that panomap is compared against (an Open3D TSDF, our stand-in for Voxblox)."""
