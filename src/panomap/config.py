@@ -91,15 +91,34 @@ class SceneConfig(Section):
 
 
 class MeshConfig(Section):
-    resolution_m: float = Field(0.2, gt=0.0)
-    color_by: Literal["nearest", "field"] = "nearest"
-    coarse_to_fine: bool = True
+    """Marching cubes on the paper's anisotropic grid (see panomap.mesh)."""
+
+    resolution_m: float = Field(0.2, gt=0.0, description="Marching-cubes cell size.")
+    color_by: Literal["nearest", "field"] = Field(
+        "nearest", description="Vertex class: nearest labelled map point, or the semantic head."
+    )
+    coarse_to_fine: bool = Field(True, description="Refine only cells near the zero level.")
+    coarse_factor: int = Field(8, ge=1, description="Coarsest step in cells; a power of two.")
+    refine_safety: float = Field(
+        1.5, gt=0.0, description="Keep a cell if all corners are within this x its diagonal."
+    )
+    z_pad_cells: int = Field(2, ge=0, description="Cells added below Z_min and above Z_max.")
+    tile_cells: int = Field(128, ge=8, description="x/y tile size; bounds the memory.")
     query_chunk_points: int = Field(262_144, ge=1024)
 
 
 class EvalConfig(Section):
-    threshold_m: float = Field(0.5, gt=0.0)
-    num_sample_points: int = Field(1_000_000, ge=1)
+    """Reconstruction and semantic evaluation (see panomap.eval)."""
+
+    threshold_m: float = Field(0.5, gt=0.0, description="The paper's P/R/F threshold.")
+    num_sample_points: int = Field(1_000_000, ge=1, description="Samples per side.")
+    prbonn_thresholds_m: tuple[float, ...] = Field((0.1, 0.2), description="PRBonn P/R/F.")
+    prbonn_down_sample_m: float = Field(0.05, gt=0.0, description="PRBonn voxel size.")
+    prbonn_truncation_m: float = Field(0.5, gt=0.0, description="PRBonn outlier truncation.")
+    miou_max_points: int | None = Field(
+        1_000_000, ge=1, description="Labelled GT points for mIoU (random subset); None = all."
+    )
+    seed: int = 0
 
 
 class InstanceConfig(Section):
