@@ -33,49 +33,85 @@ class DataConfig(Section):
 
 
 class ModelConfig(Section):
+    """The scene model: an encoding feeding an SDF MLP and a parallel semantic MLP."""
+
     encoding: Literal["fourier", "positional", "learnable_fourier", "none"] = "fourier"
-    fourier_sigma: float = Field(8.0, gt=0.0, description="Std of B in cycles per unit cube.")
+    fourier_sigma: float = Field(
+        8.0, gt=0.0, description="Std of B in cycles per unit of the normalised cube [-1,1]^3."
+    )
     num_frequencies: int = Field(128, ge=1, description="Rows m of B.")
     positional_levels: int = Field(10, ge=1)
-    hidden_dim: int = Field(256, ge=1)
-    num_hidden_layers: int = Field(4, ge=1)
+    hidden_dim: int = Field(256, ge=1, description="Width of the SDF MLP.")
+    num_hidden_layers: int = Field(4, ge=1, description="Hidden layers of the SDF MLP.")
+    semantic_hidden_dim: int = Field(256, ge=1, description="Width of the semantic MLP.")
+    semantic_num_hidden_layers: int = Field(4, ge=1, description="Hidden layers, semantic MLP.")
     activation: Literal["relu", "sine"] = "relu"
     num_classes: int = Field(20, ge=2)
 
 
 class SamplingConfig(Section):
+    """What one training iteration sees (see panomap.scene.sampling)."""
+
     keyframe_every: int = Field(3, ge=1, description="Every n-th scan is a keyframe.")
     surface_points_per_iter: int = Field(140_000, ge=1, description="N_g of the paper.")
-    instance_points_per_iter: int = Field(6_000, ge=0, description="n_o of the paper.")
+    instance_points_per_iter: int = Field(
+        6_000, ge=0, description="n_o: of the N_g, drawn near instance classes."
+    )
+    instance_train_ids: tuple[int, ...] = Field(
+        (1, 2, 3, 4, 5, 16, 18, 19),
+        description="Train ids of 'instances' (vehicles, trunk, pole, traffic-sign).",
+    )
+    instance_radius_m: float = Field(0.5, ge=0.0, description="Vicinity of an instance point.")
+    off_surface_points_per_iter: int | None = Field(
+        None, ge=0, description="Off-surface points per iteration; None = as many as N_g."
+    )
     replay_old_fraction: float = Field(0.75, ge=0.0, le=1.0)
     off_surface_global: float = Field(0.55, ge=0.0, le=1.0, description="lambda_g")
     off_surface_local: float = Field(0.35, ge=0.0, le=1.0, description="lambda_l")
     off_surface_near: float = Field(0.10, ge=0.0, le=1.0, description="lambda_n")
-    near_surface_sigma_m: float = Field(0.05, gt=0.0, description="sigma_h, in world metres.")
+    near_surface_sigma_m: float = Field(
+        0.1,
+        gt=0.0,
+        description="sigma_h in world METRES: near-surface offsets h ~ N(0, sigma_h) per axis.",
+    )
+    normal_knn: int = Field(16, ge=3, description="Neighbours for per-scan Open3D normals.")
+    normal_radius_m: float = Field(1.0, gt=0.0, description="Max radius for normals.")
     replay_voxel_size_m: float = Field(0.2, gt=0.0)
-    replay_max_points: int = Field(2_000_000, ge=1)
+    replay_points_per_voxel: int = Field(4, ge=1, description="Reservoir size per voxel.")
+    replay_max_points: int = Field(2_000_000, ge=1, description="Hard cap of the replay memory.")
 
     @model_validator(mode="after")
     def _fractions_sum_to_one(self) -> SamplingConfig:
         total = self.off_surface_global + self.off_surface_local + self.off_surface_near
         if abs(total - 1.0) > 1e-6:
             raise ValueError(
-                f"off_surface_global + off_surface_local + off_surface_near must be 1, not {total:g}"
+                "off_surface_global + off_surface_local + off_surface_near must be 1, "
+                f"not {total:g}"
             )
         return self
 
 
 class LossConfig(Section):
+    """Weights of eq. (14); SDF values enter the losses in metres."""
+
     eikonal_weight: float = Field(0.1, ge=0.0)
-    surface_weight: float = Field(3.0, ge=0.0)
+    eikonal_points_per_iter: int | None = Field(
+        None, ge=0, description="Off-surface points that get the eikonal term; None = all."
+    )
+    surface_weight: float = Field(3.0, ge=0.0, description="Per metre of |F| on the surface.")
     normal_weight: float = Field(0.1, ge=0.0)
     off_surface_weight: float = Field(0.1, ge=0.0)
-    off_surface_alpha: float = Field(100.0, gt=0.0, description="alpha of psi = exp(-alpha|F|)")
+    off_surface_alpha_per_m: float = Field(
+        50.0, gt=0.0, description="alpha of psi = exp(-alpha |F|), F in metres."
+    )
     semantic_weight: float = Field(0.1, ge=0.0)
 
 
 class TrainConfig(Section):
     iterations_per_keyframe: int = Field(30, ge=1, description="The paper's 'epochs'.")
+    final_iterations: int = Field(
+        0, ge=0, description="Extra iterations over the whole replay memory after the stream."
+    )
     learning_rate: float = Field(1e-4, gt=0.0)
     checkpoint_every_keyframes: int = Field(10, ge=1)
     seed: int = 0
@@ -85,9 +121,11 @@ class TrainConfig(Section):
 
 class SceneConfig(Section):
     bounds_min_m: tuple[float, float, float] | None = Field(
-        None, description="G_min; None = from the poses plus max_range_m."
+        None, description="G_min; None = from the poses minus max_range_m."
     )
-    bounds_max_m: tuple[float, float, float] | None = None
+    bounds_max_m: tuple[float, float, float] | None = Field(
+        None, description="G_max; None = from the poses plus max_range_m."
+    )
 
 
 class MeshConfig(Section):

@@ -1,0 +1,57 @@
+"""Atomic saving of the training state and of the exported scene model.
+
+Every file is written to a temporary name in the same folder and then renamed with
+``os.replace``, so a run killed at any moment leaves either the old or the new file, never half.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from panomap.errors import DataError
+
+CHECKPOINT_NAME = "checkpoint.pt"
+SCENE_MODEL_NAME = "scene_model.pt"
+
+
+def atomic_torch_save(obj: Any, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        torch.save(obj, fh)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def load_torch(path: Path) -> dict:
+    """Load a panomap .pt file (plain dicts of tensors, numpy arrays and numbers)."""
+    if not path.is_file():
+        raise DataError(f"{path}: no such file; was the run finished or checkpointed?")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # a truncated or foreign file
+        why = err.__class__.__name__
+        raise DataError(f"{path}: cannot be read as a panomap file ({why}).") from None
+
+
+def save_scene_model(
+    run_dir: Path, model: torch.nn.Module, model_config: dict, normalizer_state: dict,
+    map_xyz_m, map_train_ids, stats: dict | None = None,
+) -> Path:
+    """Write ``RUN/scene_model.pt``: what :class:`panomap.scene.SceneMap` needs, nothing more."""
+    blob = {
+        "format": 1,
+        "model_config": model_config,
+        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "normalizer": normalizer_state,
+        "map_xyz_m": map_xyz_m,
+        "map_train_ids": map_train_ids,
+        "stats": stats or {},
+    }
+    path = Path(run_dir) / SCENE_MODEL_NAME
+    atomic_torch_save(blob, path)
+    return path

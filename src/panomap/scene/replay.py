@@ -1,0 +1,89 @@
+"""The bounded replay memory of past keyframes: a voxel-hashed reservoir.
+
+Storing every keyframe grows to ~9 GB on KITTI 00. Instead the memory keeps, in every voxel of
+``voxel_size_m``, a uniform random sample of at most ``per_voxel`` of all points ever observed
+there (reservoir sampling done the vectorised way: every point draws a random key once, and a
+voxel keeps the points with the largest keys). When the total would pass ``max_points`` the
+per-voxel quota shrinks (down to 1) so spatial coverage stays even; only if one point per voxel
+is still too many are whole voxels evicted at random. Points keep their normal, train id
+(0 = unlabelled, ignored by the semantic loss), an instance-vicinity flag and their keyframe.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+FIELDS = {
+    "xyz": (np.float32, 3),
+    "normal": (np.float32, 3),
+    "label": (np.uint8, 0),
+    "near_instance": (np.bool_, 0),
+    "keyframe": (np.int32, 0),
+    "key": (np.float32, 0),
+    "voxel": (np.int64, 0),
+}
+
+
+def _empty(n: int = 0) -> dict[str, np.ndarray]:
+    return {k: np.zeros((n, w) if w else n, dtype=t) for k, (t, w) in FIELDS.items()}
+
+
+def voxel_hash(xyz: np.ndarray, voxel_size_m: float) -> np.ndarray:
+    """One int64 per voxel (21 bits per axis, i.e. +-100 km at 0.1 m)."""
+    ijk = np.floor(np.asarray(xyz, np.float64) / voxel_size_m).astype(np.int64) + (1 << 20)
+    return (ijk[:, 0] << 42) | (ijk[:, 1] << 21) | ijk[:, 2]
+
+
+class ReplayMemory:
+    def __init__(self, voxel_size_m: float, per_voxel: int, max_points: int):
+        self.voxel_size_m = voxel_size_m
+        self.per_voxel = per_voxel
+        self.max_points = max_points
+        self.data = _empty()
+
+    def __len__(self) -> int:
+        return int(self.data["xyz"].shape[0])
+
+    @property
+    def nbytes(self) -> int:
+        return int(sum(a.nbytes for a in self.data.values()))
+
+    def insert(self, points: dict[str, np.ndarray], rng: np.random.Generator) -> None:
+        """Add one keyframe (a dict with xyz, normal, label, near_instance, keyframe)."""
+        n = len(points["xyz"])
+        new = {k: np.asarray(points[k], dtype=FIELDS[k][0]) for k in points}
+        new["key"] = rng.random(n, dtype=np.float32)
+        new["voxel"] = voxel_hash(new["xyz"], self.voxel_size_m)
+        merged = {k: np.concatenate([self.data[k], new[k]]) for k in FIELDS}
+        self.data = self._trim(merged, rng)
+
+    def _trim(self, d: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
+        # Sort by voxel, then by descending key: rank 0 is each voxel's best point.
+        order = np.lexsort((-d["key"], d["voxel"]))
+        d = {k: v[order] for k, v in d.items()}
+        vox = d["voxel"]
+        starts = np.flatnonzero(np.r_[True, vox[1:] != vox[:-1]])
+        counts = np.diff(np.r_[starts, len(vox)])
+        rank = np.arange(len(vox)) - np.repeat(starts, counts)
+        quota = self._quota(counts)
+        keep = rank < quota
+        if quota == 1 and keep.sum() > self.max_points:
+            # Even one point per voxel is too many: keep a random subset of voxels.
+            first = np.flatnonzero(keep)
+            keep[:] = False
+            keep[rng.choice(first, self.max_points, replace=False)] = True
+        return {k: v[keep] for k, v in d.items()}
+
+    def _quota(self, counts: np.ndarray) -> int:
+        """The largest per-voxel quota <= per_voxel whose total fits max_points (at least 1)."""
+        for q in range(self.per_voxel, 0, -1):
+            if np.minimum(counts, q).sum() <= self.max_points:
+                return q
+        return 1
+
+    def state_dict(self) -> dict:
+        return {"per_voxel": self.per_voxel, **{k: v.copy() for k, v in self.data.items()}}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.per_voxel = int(state["per_voxel"])
+        self.data = {k: np.asarray(state[k], dtype=FIELDS[k][0]) for k in FIELDS}

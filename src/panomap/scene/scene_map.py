@@ -1,0 +1,88 @@
+"""Query a finished map: ``SceneMap.load(RUN).sdf(xyz)`` in world metres, in chunks.
+
+This is the stable interface for downstream users (meshing, evaluation, planners): numpy in,
+numpy out, world metres, no knowledge of the normalisation needed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from panomap.config import ModelConfig
+from panomap.scene.checkpoint import SCENE_MODEL_NAME, load_torch
+from panomap.scene.model import SceneModel, model_bytes
+from panomap.scene.normalize import Normalizer
+
+
+class SceneMap:
+    """A trained scene model with its normalisation and its labelled map points."""
+
+    def __init__(
+        self,
+        model: SceneModel,
+        normalizer: Normalizer,
+        map_xyz_m: np.ndarray,
+        map_train_ids: np.ndarray,
+        device: torch.device | None = None,
+        chunk_points: int = 65_536,
+    ):
+        self.device = device or torch.device("cpu")
+        self.model = model.to(self.device).eval()
+        self.normalizer = normalizer
+        self._map_xyz = np.asarray(map_xyz_m, dtype=np.float32)
+        self._map_ids = np.asarray(map_train_ids, dtype=np.uint8)
+        self.chunk_points = chunk_points
+
+    @classmethod
+    def load(cls, run_dir: str | Path, device: torch.device | str | None = None) -> SceneMap:
+        """Load ``RUN/scene_model.pt``; the device defaults to the CPU (no CUDA call)."""
+        blob = load_torch(Path(run_dir) / SCENE_MODEL_NAME)
+        cfg = ModelConfig.model_validate(blob["model_config"])
+        normalizer = Normalizer.from_state_dict(blob["normalizer"])
+        model = SceneModel(cfg, normalizer.half_extent_m)
+        model.load_state_dict(blob["state_dict"])
+        dev = torch.device(device) if device is not None else None
+        return cls(model, normalizer, blob["map_xyz_m"], blob["map_train_ids"], device=dev)
+
+    @property
+    def bounds_min_m(self) -> np.ndarray:
+        return self.normalizer.bounds_min_m.copy()
+
+    @property
+    def bounds_max_m(self) -> np.ndarray:
+        return self.normalizer.bounds_max_m.copy()
+
+    @property
+    def model_bytes(self) -> int:
+        return model_bytes(self.model)
+
+    def _chunks(self, xyz_m: np.ndarray, fn) -> np.ndarray:
+        xyz_m = np.asarray(xyz_m, dtype=np.float64).reshape(-1, 3)
+        out = []
+        with torch.no_grad():
+            for i in range(0, len(xyz_m), self.chunk_points):
+                unit = self.normalizer.to_unit(xyz_m[i : i + self.chunk_points])
+                out.append(fn(torch.from_numpy(unit).to(self.device)).cpu().numpy())
+        if not out:
+            return fn(torch.zeros(0, 3, device=self.device)).cpu().numpy()
+        return np.concatenate(out)
+
+    def sdf(self, xyz_m: np.ndarray) -> np.ndarray:
+        """(N,) signed distance in metres; positive in free space."""
+        return self._chunks(xyz_m, self.model.sdf_m).astype(np.float32)
+
+    def semantic_probs(self, xyz_m: np.ndarray) -> np.ndarray:
+        """(N, 20) class probabilities; class 0 ('ignored') is never trained, so stays small."""
+        return self._chunks(xyz_m, lambda p: torch.softmax(self.model.semantic_logits(p), -1))
+
+    def semantics(self, xyz_m: np.ndarray) -> np.ndarray:
+        """(N,) train ids (argmax of the semantic head)."""
+        logits = self._chunks(xyz_m, self.model.semantic_logits)
+        return np.argmax(logits, axis=1).astype(np.uint8)
+
+    def map_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The replay memory: on-surface map points (M,3) in world metres and their train ids."""
+        return self._map_xyz.copy(), self._map_ids.copy()

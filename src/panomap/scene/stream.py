@@ -1,0 +1,106 @@
+"""From the LiDAR stream to training keyframes.
+
+Every ``keyframe_every``-th scan is a keyframe. Before it is used, returns outside the sensor's
+range window, outliers (raw 1) and moving objects (raw 252-259) are removed; normals are
+estimated per scan with Open3D in the sensor frame and oriented towards the sensor (so the SDF
+gradient, which points into free space, should agree with them); points outside the
+normalisation bounds are dropped and counted. Unlabelled scans train geometry only (label 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from panomap.config import DataConfig, SamplingConfig
+from panomap.io.base import Dataset, Scan
+from panomap.io.labels import is_dynamic_or_outlier, to_train_ids
+from panomap.scene.normalize import Normalizer
+
+
+@dataclass
+class Keyframe:
+    scan_index: int
+    number: int  # 0, 1, 2, ... among keyframes
+    xyz: np.ndarray  # (N,3) float32 world metres
+    normal: np.ndarray  # (N,3) float32 unit, world frame, towards the sensor
+    label: np.ndarray  # (N,) uint8 train ids, 0 = unlabelled / ignored
+    near_instance: np.ndarray  # (N,) bool: within instance_radius_m of an instance-class point
+    sensor_m: np.ndarray  # (3,) sensor position, world
+    dropped_out_of_bounds: int
+    removed_dynamic: int
+
+    def as_points(self) -> dict[str, np.ndarray]:
+        return {
+            "xyz": self.xyz,
+            "normal": self.normal,
+            "label": self.label,
+            "near_instance": self.near_instance,
+            "keyframe": np.full(len(self.xyz), self.number, np.int32),
+        }
+
+
+def keyframe_indices(num_scans: int, every: int, max_scans: int | None = None) -> list[int]:
+    n = num_scans if max_scans is None else min(num_scans, max_scans)
+    return list(range(0, n, every))
+
+
+def estimate_normals(points_sensor: np.ndarray, knn: int, radius_m: float) -> np.ndarray:
+    """Per-scan normals with Open3D, flipped to face the sensor at the origin."""
+    import open3d as o3d
+
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points_sensor.astype(np.float64)))
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius_m, max_nn=knn))
+    pcd.orient_normals_towards_camera_location(np.zeros(3))
+    return np.asarray(pcd.normals, dtype=np.float32)
+
+
+def near_instance_mask(xyz: np.ndarray, label: np.ndarray, ids: tuple, radius_m: float):
+    """Points within ``radius_m`` of a point of an instance class (cars, poles, trunks, signs)."""
+    seeds = np.isin(label, np.asarray(ids, dtype=np.uint8))
+    if not seeds.any():
+        return seeds
+    if radius_m <= 0:
+        return seeds
+    dist, _ = cKDTree(xyz[seeds]).query(xyz, k=1, distance_upper_bound=radius_m)
+    return np.isfinite(dist)
+
+
+def prepare_keyframe(
+    scan: Scan, number: int, data: DataConfig, sampling: SamplingConfig, norm: Normalizer
+) -> Keyframe:
+    rng_m = np.linalg.norm(scan.points, axis=1)
+    keep = (rng_m >= data.min_range_m) & (rng_m <= data.max_range_m)
+    removed = 0
+    if data.remove_dynamic and scan.semantic is not None:
+        dyn = is_dynamic_or_outlier(scan.semantic)
+        removed = int((keep & dyn).sum())
+        keep &= ~dyn
+    scan = scan.select(keep)
+    normals_s = estimate_normals(scan.points, sampling.normal_knn, sampling.normal_radius_m)
+    xyz = scan.points_world()
+    inside = norm.inside(xyz)
+    normal = normals_s @ scan.pose[:3, :3].T.astype(np.float32)
+    if scan.semantic is not None:
+        label = to_train_ids(scan.semantic)
+    else:
+        label = np.zeros(len(xyz), np.uint8)
+    xyz, normal, label = xyz[inside].astype(np.float32), normal[inside], label[inside]
+    near = near_instance_mask(xyz, label, sampling.instance_train_ids, sampling.instance_radius_m)
+    return Keyframe(
+        scan_index=scan.index, number=number, xyz=xyz, normal=normal, label=label,
+        near_instance=near, sensor_m=scan.pose[:3, 3].copy(),
+        dropped_out_of_bounds=int((~inside).sum()), removed_dynamic=removed,
+    )
+
+
+def iter_keyframes(
+    dataset: Dataset, indices: list[int], start: int, data: DataConfig,
+    sampling: SamplingConfig, norm: Normalizer,
+) -> Iterator[Keyframe]:
+    """Keyframes ``start, start+1, ...`` of ``indices`` (only keyframe scans are read)."""
+    for number in range(start, len(indices)):
+        yield prepare_keyframe(dataset[indices[number]], number, data, sampling, norm)

@@ -1,0 +1,188 @@
+"""Continual training of the scene model from a keyframe stream, with atomic checkpoints.
+
+One keyframe at a time: ``iterations_per_keyframe`` Adam steps on batches mixing the newest
+keyframe with the replay memory of the previous ones; then the keyframe joins the memory.
+Optionally ``final_iterations`` more steps over the whole memory once the stream is done.
+A checkpoint (model, optimiser, normalisation, replay memory, stream position, RNG states) is
+written every ``checkpoint_every_keyframes`` keyframes and at the end, so ``--resume`` continues
+exactly where the last checkpoint left off.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from panomap.config import Config
+from panomap.io.base import Dataset
+from panomap.scene.checkpoint import (
+    CHECKPOINT_NAME,
+    atomic_torch_save,
+    load_torch,
+    save_scene_model,
+)
+from panomap.scene.losses import scene_loss
+from panomap.scene.model import SceneModel, model_bytes
+from panomap.scene.normalize import Normalizer, make_normalizer
+from panomap.scene.replay import ReplayMemory
+from panomap.scene.sampling import Pool, Sampler
+from panomap.scene.stream import iter_keyframes, keyframe_indices
+
+
+class Trainer:
+    def __init__(self, cfg: Config, dataset: Dataset, run_dir: Path, device: torch.device):
+        self.cfg, self.dataset, self.run_dir, self.device = cfg, dataset, Path(run_dir), device
+        if cfg.train.num_threads:
+            torch.set_num_threads(cfg.train.num_threads)
+        torch.manual_seed(cfg.train.seed)
+        self.rng = np.random.default_rng(cfg.train.seed)
+        self.norm: Normalizer = make_normalizer(
+            cfg.scene.bounds_min_m, cfg.scene.bounds_max_m, dataset.poses, cfg.data.max_range_m
+        )
+        self.model = SceneModel(cfg.model, self.norm.half_extent_m, seed=cfg.train.seed).to(device)
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.train.learning_rate)
+        s = cfg.sampling
+        self.memory = ReplayMemory(s.replay_voxel_size_m, s.replay_points_per_voxel,
+                                   s.replay_max_points)
+        self.sampler = Sampler(s, self.norm)
+        self.indices = keyframe_indices(len(dataset), s.keyframe_every, cfg.data.max_scans)
+        self.next_keyframe = 0
+        self.final_done = 0
+        self.stats = {"iterations": 0, "points": 0, "train_s": 0.0, "dropped_out_of_bounds": 0,
+                      "removed_dynamic": 0, "keyframes": 0, "last_terms": {}}
+
+    @property
+    def num_keyframes(self) -> int:
+        return len(self.indices)
+
+    # --- one step -------------------------------------------------------------------------
+    def step(self, pool: Pool, lo: np.ndarray, hi: np.ndarray) -> dict[str, float]:
+        b = self.sampler.sample(pool, lo, hi, self.rng)
+        dev = self.device
+        t0 = time.perf_counter()
+        loss, terms = scene_loss(
+            self.model,
+            torch.from_numpy(b.surf_xyz).to(dev),
+            torch.from_numpy(b.surf_normal).to(dev),
+            torch.from_numpy(b.surf_label).to(dev),
+            torch.from_numpy(b.off_xyz).to(dev),
+            self.cfg.loss,
+        )
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        self.stats["train_s"] += time.perf_counter() - t0
+        self.stats["iterations"] += 1
+        self.stats["points"] += len(b.surf_xyz) + len(b.off_xyz)
+        self.stats["last_terms"] = terms
+        return terms
+
+    def train_keyframe(self, kf) -> None:
+        pool = Pool(self.memory.data, kf.as_points())
+        lo, hi = self.norm.unit_box(kf.xyz.min(axis=0), kf.xyz.max(axis=0))
+        for _ in range(self.cfg.train.iterations_per_keyframe):
+            self.step(pool, lo, hi)
+        self.memory.insert(kf.as_points(), self.rng)
+        self.stats["dropped_out_of_bounds"] += kf.dropped_out_of_bounds
+        self.stats["removed_dynamic"] += kf.removed_dynamic
+        self.stats["keyframes"] += 1
+        self.next_keyframe = kf.number + 1
+
+    def train_final(self, bar=None) -> None:
+        """Consolidation over the whole memory (no 'newest' keyframe: all points are old)."""
+        total = self.cfg.train.final_iterations
+        if self.final_done >= total or len(self.memory) == 0:
+            return
+        empty = {k: v[:0] for k, v in self.memory.data.items()}
+        pool = Pool(self.memory.data, empty)
+        xyz = self.memory.data["xyz"]
+        lo, hi = self.norm.unit_box(xyz.min(axis=0), xyz.max(axis=0))
+        every = self.cfg.train.checkpoint_every_keyframes * self.cfg.train.iterations_per_keyframe
+        while self.final_done < total:
+            self.step(pool, lo, hi)
+            self.final_done += 1
+            if bar is not None:
+                bar.set_description(f"final {self.final_done}/{total}")
+                bar.set_postfix_str(self.postfix(), refresh=False)
+            if self.final_done % every == 0:
+                self.save_checkpoint()
+
+    def postfix(self) -> str:
+        t = self.stats["last_terms"]
+        pps = self.stats["points"] / max(self.stats["train_s"], 1e-9)
+        terms = " ".join(f"{k}={v:.3g}" for k, v in t.items())
+        return f"{terms} pts/s={pps:,.0f}"
+
+    # --- the whole stream -------------------------------------------------------------------
+    def run(self, progress: bool = True) -> dict:
+        from tqdm import tqdm
+
+        K = self.num_keyframes
+        bar = tqdm(total=K, initial=self.next_keyframe, disable=not progress, unit="kf",
+                   dynamic_ncols=True)
+        every = self.cfg.train.checkpoint_every_keyframes
+        for kf in iter_keyframes(self.dataset, self.indices, self.next_keyframe, self.cfg.data,
+                                 self.cfg.sampling, self.norm):
+            bar.set_description(f"keyframe {kf.number + 1}/{K}")
+            self.train_keyframe(kf)
+            bar.set_postfix_str(self.postfix(), refresh=False)
+            bar.update(1)
+            if self.next_keyframe % every == 0 and self.next_keyframe < K:
+                self.save_checkpoint()
+        self.train_final(bar)
+        bar.close()
+        self.save_checkpoint()
+        self.export()
+        return self.summary()
+
+    # --- persistence ------------------------------------------------------------------------
+    def save_checkpoint(self) -> Path:
+        rng = {"numpy": self.rng.bit_generator.state, "torch": torch.get_rng_state()}
+        if self.device.type == "cuda":
+            rng["cuda"] = torch.cuda.get_rng_state(self.device)
+        state = {
+            "format": 1, "config": self.cfg.model_dump(mode="json"),
+            "model": self.model.state_dict(), "optimizer": self.opt.state_dict(),
+            "normalizer": self.norm.state_dict(), "memory": self.memory.state_dict(),
+            "next_keyframe": self.next_keyframe, "final_done": self.final_done,
+            "stats": self.stats, "rng": rng,
+        }
+        path = self.run_dir / CHECKPOINT_NAME
+        atomic_torch_save(state, path)
+        return path
+
+    def load_checkpoint(self, path: Path) -> None:
+        state = load_torch(path)
+        self.norm = Normalizer.from_state_dict(state["normalizer"])
+        self.sampler.norm = self.norm
+        self.model.load_state_dict(state["model"])
+        self.opt.load_state_dict(state["optimizer"])
+        self.memory.load_state_dict(state["memory"])
+        self.next_keyframe = int(state["next_keyframe"])
+        self.final_done = int(state["final_done"])
+        self.stats = state["stats"]
+        self.rng.bit_generator.state = state["rng"]["numpy"]
+        torch.set_rng_state(state["rng"]["torch"])
+        if self.device.type == "cuda" and "cuda" in state["rng"]:
+            torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
+
+    def export(self) -> Path:
+        d = self.memory.data
+        return save_scene_model(
+            self.run_dir, self.model, self.cfg.model.model_dump(mode="json"),
+            self.norm.state_dict(), d["xyz"].copy(), d["label"].copy(), self.summary(),
+        )
+
+    def summary(self) -> dict:
+        s = self.stats
+        return {
+            "keyframes": s["keyframes"], "iterations": s["iterations"],
+            "train_s": s["train_s"], "points_per_s": s["points"] / max(s["train_s"], 1e-9),
+            "dropped_out_of_bounds": s["dropped_out_of_bounds"],
+            "removed_dynamic": s["removed_dynamic"], "replay_points": len(self.memory),
+            "replay_bytes": self.memory.nbytes, "model_bytes": model_bytes(self.model),
+            "half_extent_m": self.norm.half_extent_m, "loss_terms": s["last_terms"],
+        }
