@@ -1,0 +1,55 @@
+"""One evaluation for any map (panomap or a baseline): both protocols, mIoU and memory.
+
+The same function scores every method, so the rows of the side-by-side table are comparable.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from panomap.config import EvalConfig
+from panomap.eval.protocols import paper_protocol, prbonn_protocol
+from panomap.eval.semantic import miou
+
+LabelFn = Callable[[np.ndarray], np.ndarray]
+
+
+def _subset(n: int, limit: int | None, seed: int) -> np.ndarray:
+    if limit is None or n <= limit:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(seed).choice(n, size=limit, replace=False))
+
+
+def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
+                 gt_ids: np.ndarray, label_fn: LabelFn, cfg: EvalConfig,
+                 memory: dict, label_source: str) -> dict:
+    """Metrics of a mesh + labelling against the ground truth; ``memory`` is passed through."""
+    n = cfg.num_sample_points
+    out: dict = {"threshold_m": cfg.threshold_m, "num_sample_points": n}
+    if len(faces) == 0:
+        out["paper"] = out["prbonn"] = None
+    else:
+        out["paper"] = paper_protocol(vertices, faces, gt_xyz, cfg.threshold_m, n, cfg.seed)
+        out["prbonn"] = prbonn_protocol(
+            vertices, faces, gt_xyz, cfg.prbonn_thresholds_m, cfg.prbonn_down_sample_m,
+            cfg.prbonn_truncation_m, cfg.prbonn_truncation_m, n, cfg.seed)
+    labelled = np.flatnonzero(gt_ids != 0)
+    idx = labelled[_subset(len(labelled), cfg.miou_max_points, cfg.seed)]
+    sem = miou(gt_ids[idx], label_fn(gt_xyz[idx])) if len(idx) else {"miou": None}
+    sem["label_source"] = label_source
+    out["semantic"] = sem
+    out["memory"] = memory
+    return out
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write ``data`` atomically as indented JSON."""
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=False))
+    os.replace(tmp, path)

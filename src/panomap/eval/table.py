@@ -1,0 +1,79 @@
+"""Rich tables of evaluation results: one method, or several side by side."""
+
+from __future__ import annotations
+
+from rich.table import Table
+
+
+def _pct(x) -> str:
+    return "-" if x is None else f"{100 * x:.2f}"
+
+
+def _num(x, fmt: str = "{:.4f}") -> str:
+    return "-" if x is None else fmt.format(x)
+
+
+def _mb(b) -> str:
+    return "-" if b is None else f"{b / 1e6:.2f}"
+
+
+def summary_row(m: dict) -> dict[str, str]:
+    """The headline numbers of one method's metrics dict as strings."""
+    p = m.get("paper") or {}
+    sem = m.get("semantic") or {}
+    mem = m.get("memory") or {}
+    return {
+        "CD (m^2)": _num(p.get("chamfer_sq_m2")),
+        "CD-L1 (m)": _num(p.get("chamfer_l1_m")),
+        "P (%)": _pct(p.get("precision")),
+        "R (%)": _pct(p.get("recall")),
+        "F (%)": _pct(p.get("fscore")),
+        "mIoU (%)": _pct(sem.get("miou")),
+        "map (MB)": _mb(mem.get("map_bytes")),
+        "time (s)": _num(m.get("time_s"), "{:.0f}"),
+    }
+
+
+def comparison_table(results: dict[str, dict], title: str) -> Table:
+    """Methods as rows, the paper protocol's numbers as columns."""
+    rows = {name: summary_row(m) for name, m in results.items()}
+    first = next(iter(results.values()))
+    table = Table(title=f"{title} (paper protocol, threshold {first.get('threshold_m', 0.5):g} m)")
+    table.add_column("method")
+    for col in next(iter(rows.values())):
+        table.add_column(col, justify="right")
+    for name, row in rows.items():
+        table.add_row(name, *row.values())
+    return table
+
+
+def prbonn_table(results: dict[str, dict]) -> Table:
+    """The PRBonn protocol row(s): accuracy, completeness, Chamfer and P/R/F per threshold."""
+    table = Table(title="PRBonn protocol (crop to GT box, 5 cm voxels, truncation 0.5 m)")
+    for col in ("method", "acc (m)", "comp (m)", "CD-L1 (m)", "threshold", "P (%)", "R (%)",
+                "F (%)"):
+        table.add_column(col, justify="right" if col != "method" else "left")
+    for name, m in results.items():
+        pr = m.get("prbonn") or {}
+        for t, v in (pr.get("by_threshold") or {}).items():
+            table.add_row(name, _num(pr.get("accuracy_m")), _num(pr.get("completeness_m")),
+                          _num(pr.get("chamfer_l1_m")), f"{t} m", _pct(v["precision"]),
+                          _pct(v["recall"]), _pct(v["fscore"]))
+    return table
+
+
+def per_class_table(results: dict[str, dict]) -> Table:
+    """Per-class IoU (%) for each method."""
+    names: list[str] = []
+    for m in results.values():
+        for c in (m.get("semantic") or {}).get("per_class", {}):
+            if c not in names:
+                names.append(c)
+    table = Table(title="Per-class IoU (%)")
+    table.add_column("class")
+    for name in results:
+        table.add_column(name, justify="right")
+    for c in names:
+        table.add_row(c, *[_pct((m.get("semantic") or {}).get("per_class", {}).get(c))
+                           for m in results.values()])
+    return table

@@ -1,0 +1,55 @@
+"""A scene map to a semantic mesh: grid from the map, marching cubes, class colours, PLY."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from panomap.config import MeshConfig
+from panomap.errors import DataError
+from panomap.mesh.colour import label_colors, vertex_labels
+from panomap.mesh.extract import MeshResult, extract_mesh
+from panomap.mesh.grid import Grid, scene_grid
+from panomap.mesh.ply import write_semantic_ply
+
+
+@dataclass
+class SceneMesh:
+    mesh: MeshResult
+    labels: np.ndarray
+    grid: Grid
+    seconds: float  # extraction + colouring
+    path: Path | None = None
+    file_bytes: int = 0
+
+
+def grid_for_scene(scene, cfg: MeshConfig) -> Grid:
+    """The paper's grid over the scene box, its z slab from the map points' Z_min/Z_max."""
+    xyz, _ = scene.map_points()
+    if len(xyz) == 0:
+        raise DataError("the scene map holds no map points, so Z_min/Z_max are unknown.")
+    z = xyz[:, 2]
+    return scene_grid(scene.bounds_min_m, scene.bounds_max_m, float(z.min()), float(z.max()),
+                      cfg.resolution_m, pad_nodes=cfg.z_pad_cells)
+
+
+def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
+               progress: bool = True) -> SceneMesh:
+    """Extract, colour (``cfg.color_by``) and optionally write the mesh of a SceneMap."""
+    t0 = time.perf_counter()
+    grid = grid_for_scene(scene, cfg)
+    result = extract_mesh(scene.sdf, grid, coarse_to_fine=cfg.coarse_to_fine,
+                          coarse_factor=cfg.coarse_factor, safety=cfg.refine_safety,
+                          chunk=cfg.query_chunk_points, tile_cells=cfg.tile_cells,
+                          progress=progress)
+    labels = (vertex_labels(result.vertices, cfg.color_by, scene, cfg.query_chunk_points)
+              if len(result.vertices) else np.zeros(0, np.uint8))
+    sm = SceneMesh(result, labels, grid, time.perf_counter() - t0)
+    if out_path is not None:
+        sm.path = Path(out_path)
+        sm.file_bytes = write_semantic_ply(sm.path, result.vertices, result.faces,
+                                           label_colors(labels), labels)
+    return sm

@@ -1,0 +1,1 @@
+"""Pictures of maps: PNG renders of semantic meshes."""
