@@ -1,0 +1,89 @@
+"""A procedural city scanned by a simulated HDL-64E, written in SemanticKITTI format with an exact
+ground truth: ``simulate(preset, seed, out)``.
+
+Everything is drawn from ``seed`` through independent streams (layout, ego route, movers, one per
+scan for sensor noise), so the same seed gives the same bytes and a run can resume mid-sequence.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from panomap.sim.presets import PRESETS, Preset, get_preset
+
+__all__ = ["PRESETS", "Preset", "get_preset", "simulate"]
+
+CHECKPOINT_NAME = "progress.npz"
+
+
+def _streams(seed: int) -> dict[str, np.random.Generator]:
+    names = ("layout", "ego", "movers")
+    seqs = np.random.SeedSequence([int(seed), 0x5C17]).spawn(len(names))
+    return {n: np.random.default_rng(s) for n, s in zip(names, seqs, strict=True)}
+
+
+def plan(preset: Preset, seed: int):
+    """Everything but the scans: layout, ego poses and movers (cheap, deterministic)."""
+    from panomap.sim.layout import build_layout
+    from panomap.sim.movers import spawn_cars, spawn_pedestrians
+    from panomap.sim.trajectory import ego_arc_lengths, ego_route, vehicle_poses
+
+    rng = _streams(seed)
+    layout = build_layout(preset, rng["layout"])
+    route, start = ego_route(layout.net, preset.num_scans * 1.0 + 40.0, rng["ego"])
+    s = ego_arc_lengths(route, start, preset.num_scans, rng["ego"])
+    xy, yaw = route.at(s)
+    poses = vehicle_poses(layout.net, xy, yaw)
+    cars = spawn_cars(layout, route, s, preset.num_moving_cars, rng["movers"])
+    people = spawn_pedestrians(layout, xy, preset.num_pedestrians, rng["movers"])
+    return layout, poses, cars, people
+
+
+def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None = None,
+             progress: bool = False, checkpoint_every: int = 250) -> Path:
+    """Simulate ``preset`` under ``seed`` into ``out``; returns ``out``.
+
+    Writes ``out/sequences/00`` (velodyne, labels, poses.txt, calib.txt, times.txt) and
+    ``out/ground_truth`` (mesh.ply, points.ply, instances.json, cars/, sim.json). An interrupted
+    run resumes from ``ground_truth/progress.npz``.
+    """
+    from panomap.io.semantic_kitti import write_calib, write_poses, write_times
+    from panomap.sim import ground_truth as gt
+    from panomap.sim.city import City
+    from panomap.sim.lidar import TR_CAM_FROM_VELO, LidarModel
+    from panomap.sim.scanning import run_scans
+
+    if isinstance(preset, str):
+        preset = get_preset(preset, num_scans)
+    elif num_scans is not None:
+        preset = get_preset(preset.name, num_scans)
+    out = Path(out)
+    seq_dir = out / "sequences" / "00"
+    gt_dir = out / "ground_truth"
+    seq_dir.mkdir(parents=True, exist_ok=True)
+    gt_dir.mkdir(parents=True, exist_ok=True)
+
+    layout, poses, cars, people = plan(preset, seed)
+    write_calib(seq_dir, TR_CAM_FROM_VELO)
+    write_poses(seq_dir, poses, TR_CAM_FROM_VELO)
+    write_times(seq_dir, 0.1 * np.arange(len(poses)))
+
+    city = City(layout, preset.ground_cell_m)
+    lidar = LidarModel()
+    stats = run_scans(city, lidar, poses, cars, people, seq_dir, gt_dir / CHECKPOINT_NAME,
+                      seed=seed, tag=f"{preset.name}:{seed}:{len(poses)}", progress=progress,
+                      checkpoint_every=checkpoint_every)
+    xyz, sem, inst = stats.pop("gt_points")
+    gt.write_points_ply(gt_dir / "points.ply", xyz, sem, inst)
+    gt.write_mesh_ply(gt_dir / "mesh.ply", city.full_mesh())
+    gt.write_instances(gt_dir, layout.parked)
+    meta = {"preset": preset.name, "seed": int(seed), "num_scans": len(poses),
+            "half_size_m": preset.half_size_m, "num_parked_cars": len(layout.parked),
+            "num_moving_cars": len(cars), "num_pedestrians": len(people),
+            "gt_points": len(xyz), **stats}
+    (gt_dir / "sim.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    (gt_dir / CHECKPOINT_NAME).unlink(missing_ok=True)
+    return out

@@ -1,0 +1,112 @@
+"""The exact ground truth written next to the sequence, in ``ground_truth/``:
+
+- ``mesh.ply``: the static scene (parked cars included), per-face ``semantic`` and ``instance``;
+- ``points.ply``: noise-free static hits of the whole sequence, one per 5 cm voxel, labelled;
+- ``instances.json`` and ``cars/<id>.ply``: every parked car's box, type, seed and placed mesh.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from panomap.sim.geometry import LabelledMesh
+from panomap.sim.layout import ParkedCar
+
+GT_VOXEL_M = 0.05
+
+
+def _atomic(path: Path, write) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    write(tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def write_mesh_ply(path: Path, mesh: LabelledMesh) -> Path:
+    from plyfile import PlyData, PlyElement
+
+    vertex = np.empty(len(mesh.vertices), [("x", "f4"), ("y", "f4"), ("z", "f4")])
+    for k, name in enumerate("xyz"):
+        vertex[name] = mesh.vertices[:, k]
+    face = np.empty(mesh.num_faces, [("vertex_indices", "i4", (3,)), ("semantic", "u2"),
+                                     ("instance", "u2")])
+    face["vertex_indices"] = mesh.faces
+    face["semantic"] = mesh.semantic
+    face["instance"] = mesh.instance
+    data = PlyData([PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face")])
+    return _atomic(path, lambda p: data.write(str(p)))
+
+
+def write_points_ply(path: Path, xyz: np.ndarray, semantic: np.ndarray, instance: np.ndarray
+                     ) -> Path:
+    from plyfile import PlyData, PlyElement
+
+    v = np.empty(len(xyz), [("x", "f4"), ("y", "f4"), ("z", "f4"), ("semantic", "u2"),
+                            ("instance", "u2")])
+    for k, name in enumerate("xyz"):
+        v[name] = xyz[:, k]
+    v["semantic"], v["instance"] = semantic, instance
+    data = PlyData([PlyElement.describe(v, "vertex")])
+    return _atomic(path, lambda p: data.write(str(p)))
+
+
+class VoxelAccumulator:
+    """Keeps the first hit that lands in each 5 cm voxel, merging batches to bound memory."""
+
+    def __init__(self, voxel: float = GT_VOXEL_M, merge_every: int = 2_000_000) -> None:
+        self.voxel = voxel
+        self.merge_every = merge_every
+        self._keys: list[np.ndarray] = []
+        self._rows: list[np.ndarray] = []
+        self._pending = 0
+
+    def _key(self, xyz: np.ndarray) -> np.ndarray:
+        q = np.floor(xyz / self.voxel).astype(np.int64) + (1 << 20)
+        return (q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2]
+
+    def add(self, xyz: np.ndarray, semantic: np.ndarray, instance: np.ndarray) -> None:
+        rows = np.empty(len(xyz), [("xyz", "f8", (3,)), ("semantic", "u2"), ("instance", "u2")])
+        rows["xyz"], rows["semantic"], rows["instance"] = xyz, semantic, instance
+        self._keys.append(self._key(xyz))
+        self._rows.append(rows)
+        self._pending += len(xyz)
+        if self._pending > self.merge_every:
+            self._merge()
+
+    def _merge(self) -> None:
+        if len(self._keys) <= 1:
+            return
+        keys, rows = np.concatenate(self._keys), np.concatenate(self._rows)
+        # np.unique returns the first index of each key, so earlier scans win, deterministically.
+        keys, first = np.unique(keys, return_index=True)
+        self._keys, self._rows = [keys], [rows[first]]
+        self._pending = 0
+
+    def result(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self._merge()
+        if not self._rows:
+            return np.zeros((0, 3)), np.zeros(0, np.uint16), np.zeros(0, np.uint16)
+        rows = self._rows[0]
+        return rows["xyz"], rows["semantic"], rows["instance"]
+
+
+def write_instances(gt_dir: Path, parked: list[ParkedCar]) -> Path:
+    """``instances.json`` plus one world-placed mesh per parked car."""
+    entries = []
+    for car in parked:
+        rel = f"cars/{car.instance_id}.ply"
+        write_mesh_ply(gt_dir / rel, car.mesh)
+        entries.append({
+            "instance_id": car.instance_id, "semantic": 10,
+            "center_m": [round(v, 6) for v in car.center_m],
+            "size_m": [round(v, 6) for v in car.size_m],
+            "yaw_rad": round(car.yaw_rad, 6), "car_type": car.car_type,
+            "car_seed": car.car_seed, "mesh": rel,
+        })
+    text = json.dumps(entries, indent=1) + "\n"
+    return _atomic(gt_dir / "instances.json", lambda p: p.write_text(text))
