@@ -36,3 +36,14 @@ def kitti_copy(kitti_mini: Path, tmp_path: Path) -> Path:
         lines = (src / name).read_text().splitlines()[:3]
         (dst / name).write_text("\n".join(lines) + "\n")
     return tmp_path / "kitti"
+
+
+@pytest.fixture(scope="session")
+def tiny_city(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tiny simulated city (``panomap simulate --preset tiny --seed 1``), built once per session.
+
+    Returns the dataset root: ``root/sequences/00`` (SemanticKITTI) and ``root/ground_truth``.
+    """
+    from panomap.sim import simulate
+
+    return simulate("tiny", 1, tmp_path_factory.mktemp("tiny_city"))
