@@ -28,18 +28,35 @@ def _atomic(path: Path, write) -> Path:
 
 
 def write_mesh_ply(path: Path, mesh: LabelledMesh) -> Path:
+    """A binary PLY with float vertices and faces carrying ``semantic`` and ``instance``.
+
+    plyfile writes list properties one row at a time (minutes for a city), so plyfile makes the
+    header and numpy writes the body in the identical packed layout; plyfile reads it back.
+    """
     from plyfile import PlyData, PlyElement
 
-    vertex = np.empty(len(mesh.vertices), [("x", "f4"), ("y", "f4"), ("z", "f4")])
+    vertex = np.empty(len(mesh.vertices), [("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
     for k, name in enumerate("xyz"):
         vertex[name] = mesh.vertices[:, k]
-    face = np.empty(mesh.num_faces, [("vertex_indices", "i4", (3,)), ("semantic", "u2"),
-                                     ("instance", "u2")])
+    face = np.empty(mesh.num_faces, [("vertex_indices", "<i4", (3,)), ("semantic", "<u2"),
+                                     ("instance", "<u2")])
     face["vertex_indices"] = mesh.faces
     face["semantic"] = mesh.semantic
     face["instance"] = mesh.instance
-    data = PlyData([PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face")])
-    return _atomic(path, lambda p: data.write(str(p)))
+    header = PlyData([PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face")],
+                     byte_order="<").header
+    body = np.empty(mesh.num_faces, [("n", "u1"), *face.dtype.descr])
+    body["n"] = 3
+    for name in face.dtype.names:
+        body[name] = face[name]
+
+    def write(p: Path) -> None:
+        with open(p, "wb") as f:
+            f.write((header + "\n").encode("ascii"))
+            f.write(vertex.tobytes())
+            f.write(body.tobytes())
+
+    return _atomic(path, write)
 
 
 def write_points_ply(path: Path, xyz: np.ndarray, semantic: np.ndarray, instance: np.ndarray

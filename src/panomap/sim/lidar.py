@@ -70,6 +70,7 @@ class MeshScene:
                                      o3d.core.Tensor(m.faces.astype(np.uint32)))
             offsets.append(offsets[-1] + m.num_faces)
         self.offsets = np.asarray(offsets[:-1], np.int64)
+        self.vertex_groups = [m.vertices for m in meshes]
         self.empty = not meshes
         self.semantic = np.concatenate([m.semantic for m in meshes]) if meshes else None
         self.instance = np.concatenate([m.instance for m in meshes]) if meshes else None
@@ -113,9 +114,10 @@ def scan(lidar: LidarModel, dirs_sensor: np.ndarray, pose: np.ndarray, static: M
     """One revolution from ``pose`` (world from LiDAR): static and moving geometry, the nearer
     hit wins."""
     origin = pose[:3, 3]
-    dirs = (dirs_sensor @ pose[:3, :3].T).astype(np.float32)
+    # einsum, not matmul: BLAS on a (131072, 3) x (3, 3) product is several times slower here.
+    dirs = np.einsum("ij,kj->ik", dirs_sensor, pose[:3, :3]).astype(np.float32)
     st = static.cast(origin, dirs)
-    mv = movers.cast(origin, dirs)
+    mv = _cast_movers(lidar, movers, origin, dirs)
     t_all = np.minimum(mv["t"], st["t"])
     idx = np.nonzero((t_all >= lidar.min_range_m) & (t_all <= lidar.max_range_m))[0]
     use_mv = mv["t"][idx] < st["t"][idx]
@@ -142,3 +144,30 @@ def scan(lidar: LidarModel, dirs_sensor: np.ndarray, pose: np.ndarray, static: M
     sk = keep & ~use_mv
     world = origin + dirs[idx[sk]].astype(np.float64) * t[sk, None]
     return ScanResult(pts, rem[keep], sem[keep], inst[keep], world, sem[sk], inst[sk])
+
+
+def _cast_movers(lidar: LidarModel, movers: MeshScene, origin: np.ndarray, dirs: np.ndarray
+                 ) -> dict[str, np.ndarray]:
+    """Cast the movers only on the azimuth columns their vertices span (a few % of the rays)."""
+    n = len(dirs)
+    out = {"t": np.full(n, np.inf, np.float32), "semantic": np.zeros(n, np.uint16),
+           "instance": np.zeros(n, np.uint16), "cos": np.ones(n, np.float32)}
+    if movers.empty:
+        return out
+    steps = lidar.azimuth_steps
+    # Azimuth columns of the rays in the world frame, read off beam 0's row of directions.
+    ray_az = np.arctan2(dirs[:steps, 1], dirs[:steps, 0])
+    cols = np.zeros(steps, bool)
+    for v in movers.vertex_groups:
+        az = np.arctan2(v[:, 1] - origin[1], v[:, 0] - origin[0])
+        c = np.arctan2(np.sin(az).mean(), np.cos(az).mean())
+        rel = np.angle(np.exp(1j * (az - c)))
+        lo, hi = rel.min() - 0.01, rel.max() + 0.01
+        d = np.angle(np.exp(1j * (ray_az - c)))
+        cols |= (d >= lo) & (d <= hi)
+    idx = (np.nonzero(cols)[0][None, :] + steps * np.arange(n // steps)[:, None]).reshape(-1)
+    if len(idx):
+        sub = movers.cast(origin, dirs[idx])
+        for key in out:
+            out[key][idx] = sub[key]
+    return out

@@ -147,9 +147,9 @@ def _near(w: tuple[np.ndarray, np.ndarray], pts: np.ndarray, radius: float) -> b
     return bool(d.min() < radius)
 
 
-def movers_mesh(net, cars: list[MovingCar], people: list[Pedestrian], k: int,
-                sensor_xy: np.ndarray, radius: float = 90.0) -> LabelledMesh:
-    """All movers of scan ``k`` within ``radius`` of the sensor, away from the ego car itself."""
+def movers_meshes(net, cars: list[MovingCar], people: list[Pedestrian], k: int,
+                  sensor_xy: np.ndarray, radius: float = 90.0) -> list[LabelledMesh]:
+    """Each mover of scan ``k`` within ``radius`` of the sensor, away from the ego car itself."""
     parts = []
     for mover in [*cars, *people]:
         m = mover.mesh(net, k)
@@ -158,4 +158,4 @@ def movers_mesh(net, cars: list[MovingCar], people: list[Pedestrian], k: int,
         d = np.linalg.norm(m.vertices[:, :2].mean(0) - sensor_xy)
         if 3.5 < d < radius:
             parts.append(m)
-    return LabelledMesh.concat(parts)
+    return parts

@@ -15,7 +15,7 @@ import numpy as np
 from panomap.sim.city import City
 from panomap.sim.ground_truth import VoxelAccumulator
 from panomap.sim.lidar import LidarModel, MeshScene, scan
-from panomap.sim.movers import MovingCar, Pedestrian, movers_mesh
+from panomap.sim.movers import MovingCar, Pedestrian, movers_meshes
 
 
 def _load_checkpoint(path: Path, tag: str, acc: VoxelAccumulator) -> tuple[int, np.ndarray]:
@@ -55,7 +55,7 @@ def run_scans(city: City, lidar: LidarModel, poses: np.ndarray, cars: list[Movin
     for k in steps:
         xy = poses[k, :2, 3]
         static = city.scene_at(xy, radius)
-        moving = MeshScene([movers_mesh(city.net, cars, people, k, xy, radius)])
+        moving = MeshScene(movers_meshes(city.net, cars, people, k, xy, radius))
         rng = np.random.default_rng([int(seed), 0x5CA9, k])  # per scan: resumable, reproducible
         res = scan(lidar, dirs, poses[k], static, moving, rng)
         write_scan(seq_dir, k, res.points, res.remission, res.semantic, res.instance)

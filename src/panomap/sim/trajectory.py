@@ -101,9 +101,10 @@ def lane_route(corners: np.ndarray, offset: float = LANE_W / 2, spacing: float =
     pts = [corners[0] + offset * right[0]]
     for k in range(1, len(corners) - 1):
         d1, d2 = d[k - 1], d[k]
-        if abs(float(np.cross(d1, d2))) > 0.5:  # a turn: where the two lane lines meet
+        cross = float(d1[0] * d2[1] - d1[1] * d2[0])
+        if abs(cross) > 0.5:  # a turn: where the two lane lines meet
             c = corners[k] + offset * right[k - 1] + offset * right[k]
-            turn_left = float(np.cross(d1, d2)) > 0
+            turn_left = cross > 0
             r = 8.0 if turn_left else 5.0
             seg_in = np.linalg.norm(corners[k] - corners[k - 1])
             seg_out = np.linalg.norm(corners[k + 1] - corners[k])
@@ -132,7 +133,10 @@ def ego_route(net: RoadNetwork, length_m: float, rng: np.random.Generator) -> tu
     inner = [(i, j) for i in range(1, len(grid.xs) - 1) for j in range(1, len(grid.ys) - 1)]
     dist = [np.linalg.norm(grid.xy(n)) for n in inner]
     centre = inner[int(np.argmin(dist))]
-    heading = int(rng.choice(grid.moves(centre)))
+    moves = grid.moves(centre)
+    # Prefer arriving from another crossing, so that the drive starts with city on all sides.
+    inside = [k for k in moves if not grid.is_dead_end(_step(centre, (k + 2) % 4))]
+    heading = int(rng.choice(inside or moves))
     back = _step(centre, (heading + 2) % 4)
     nodes = [back] + walk(grid, centre, heading, length_m, rng, turn_prob=0.7)
     route = lane_route(np.array([grid.xy(n) for n in nodes]))
