@@ -76,14 +76,12 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
     stats = run_scans(city, lidar, poses, cars, people, seq_dir, gt_dir / CHECKPOINT_NAME,
                       seed=seed, tag=f"{preset.name}:{seed}:{len(poses)}", progress=progress,
                       checkpoint_every=checkpoint_every)
-    xyz, sem, inst = stats.pop("gt_points")
-    gt.write_points_ply(gt_dir / "points.ply", xyz, sem, inst)
     gt.write_mesh_ply(gt_dir / "mesh.ply", city.full_mesh())
     gt.write_instances(gt_dir, layout.parked)
     meta = {"preset": preset.name, "seed": int(seed), "num_scans": len(poses),
             "half_size_m": preset.half_size_m, "num_parked_cars": len(layout.parked),
             "num_moving_cars": len(cars), "num_pedestrians": len(people),
-            "gt_points": len(xyz), **stats}
+            **stats}
     (gt_dir / "sim.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
     (gt_dir / CHECKPOINT_NAME).unlink(missing_ok=True)
     return out

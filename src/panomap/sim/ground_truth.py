@@ -16,8 +16,6 @@ import numpy as np
 from panomap.sim.geometry import LabelledMesh
 from panomap.sim.layout import ParkedCar
 
-GT_VOXEL_M = 0.05
-
 
 def _atomic(path: Path, write) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -57,59 +55,6 @@ def write_mesh_ply(path: Path, mesh: LabelledMesh) -> Path:
             f.write(body.tobytes())
 
     return _atomic(path, write)
-
-
-def write_points_ply(path: Path, xyz: np.ndarray, semantic: np.ndarray, instance: np.ndarray
-                     ) -> Path:
-    from plyfile import PlyData, PlyElement
-
-    v = np.empty(len(xyz), [("x", "f4"), ("y", "f4"), ("z", "f4"), ("semantic", "u2"),
-                            ("instance", "u2")])
-    for k, name in enumerate("xyz"):
-        v[name] = xyz[:, k]
-    v["semantic"], v["instance"] = semantic, instance
-    data = PlyData([PlyElement.describe(v, "vertex")])
-    return _atomic(path, lambda p: data.write(str(p)))
-
-
-class VoxelAccumulator:
-    """Keeps the first hit that lands in each 5 cm voxel, merging batches to bound memory."""
-
-    def __init__(self, voxel: float = GT_VOXEL_M, merge_every: int = 2_000_000) -> None:
-        self.voxel = voxel
-        self.merge_every = merge_every
-        self._keys: list[np.ndarray] = []
-        self._rows: list[np.ndarray] = []
-        self._pending = 0
-
-    def _key(self, xyz: np.ndarray) -> np.ndarray:
-        q = np.floor(xyz / self.voxel).astype(np.int64) + (1 << 20)
-        return (q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2]
-
-    def add(self, xyz: np.ndarray, semantic: np.ndarray, instance: np.ndarray) -> None:
-        rows = np.empty(len(xyz), [("xyz", "f8", (3,)), ("semantic", "u2"), ("instance", "u2")])
-        rows["xyz"], rows["semantic"], rows["instance"] = xyz, semantic, instance
-        self._keys.append(self._key(xyz))
-        self._rows.append(rows)
-        self._pending += len(xyz)
-        if self._pending > self.merge_every:
-            self._merge()
-
-    def _merge(self) -> None:
-        if len(self._keys) <= 1:
-            return
-        keys, rows = np.concatenate(self._keys), np.concatenate(self._rows)
-        # np.unique returns the first index of each key, so earlier scans win, deterministically.
-        keys, first = np.unique(keys, return_index=True)
-        self._keys, self._rows = [keys], [rows[first]]
-        self._pending = 0
-
-    def result(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        self._merge()
-        if not self._rows:
-            return np.zeros((0, 3)), np.zeros(0, np.uint16), np.zeros(0, np.uint16)
-        rows = self._rows[0]
-        return rows["xyz"], rows["semantic"], rows["instance"]
 
 
 def write_instances(gt_dir: Path, parked: list[ParkedCar]) -> Path:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.sim.city import City
-from panomap.sim.ground_truth import VoxelAccumulator
+from panomap.sim.gt_points import VoxelAccumulator
 from panomap.sim.lidar import LidarModel, MeshScene, scan
 from panomap.sim.movers import MovingCar, Pedestrian, movers_meshes
 
@@ -24,27 +24,27 @@ def _load_checkpoint(path: Path, tag: str, acc: VoxelAccumulator) -> tuple[int, 
     with np.load(path) as z:
         if str(z["tag"]) != tag:
             return 0, np.zeros(1 << 16, np.int64)
-        acc.add(z["xyz"], z["semantic"], z["instance"])
+        acc.restore(z["rows"], int(z["parts"]))
         return int(z["next_scan"]), z["histogram"].copy()
 
 
 def _save_checkpoint(path: Path, tag: str, next_scan: int, acc: VoxelAccumulator,
                      histogram: np.ndarray) -> None:
-    xyz, sem, inst = acc.result()
+    rows, parts = acc.state()
     tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, tag=tag, next_scan=next_scan, xyz=xyz, semantic=sem, instance=inst,
-             histogram=histogram)
+    np.savez(tmp, tag=tag, next_scan=next_scan, rows=rows, parts=parts, histogram=histogram)
     os.replace(tmp, path)
 
 
 def run_scans(city: City, lidar: LidarModel, poses: np.ndarray, cars: list[MovingCar],
               people: list[Pedestrian], seq_dir: Path, checkpoint: Path, seed: int, tag: str,
               progress: bool = False, checkpoint_every: int = 250) -> dict:
-    """Simulate and write every scan; returns counts and the accumulated ground-truth points."""
+    """Simulate and write every scan, then ``points.ply`` next to the checkpoint; returns the
+    class histogram and the ground-truth point count."""
     from panomap.io.semantic_kitti import write_scan
 
     dirs = lidar.directions()
-    acc = VoxelAccumulator()
+    acc = VoxelAccumulator(spill_dir=checkpoint.parent / "points_parts")
     start, histogram = _load_checkpoint(checkpoint, tag, acc)
     steps = range(start, len(poses))
     if progress:
@@ -64,4 +64,5 @@ def run_scans(city: City, lidar: LidarModel, poses: np.ndarray, cars: list[Movin
         if checkpoint_every and (k + 1) % checkpoint_every == 0 and k + 1 < len(poses):
             _save_checkpoint(checkpoint, tag, k + 1, acc, histogram)
     hist = {int(i): int(histogram[i]) for i in np.nonzero(histogram)[0]}
-    return {"gt_points": acc.result(), "class_histogram": hist}
+    count = acc.write_ply(checkpoint.parent / "points.ply")
+    return {"gt_points": count, "class_histogram": hist}
