@@ -132,3 +132,19 @@ def test_bad_bounds_are_a_config_error():
 
     with pytest.raises(ConfigError, match="bounds_min_m"):
         make_normalizer((0, 0, 0), None, np.tile(np.eye(4), (2, 1, 1)), 80.0)
+
+
+def write_street(root: Path, num_scans: int = 6, beams: int = 16, azimuths: int = 180) -> Path:
+    """Write the ray-cast street as a SemanticKITTI sequence ``root/sequences/00``."""
+    from panomap.io.semantic_kitti import write_calib, write_poses, write_scan, write_times
+
+    ds = StreetDataset(num_scans=num_scans, beams=beams, azimuths=azimuths)
+    seq = root / "sequences" / "00"
+    for i in range(num_scans):
+        scan = ds[i]
+        write_scan(seq, i, scan.points, scan.remission, scan.semantic,
+                   np.zeros(len(scan), np.uint16))
+    write_poses(seq, ds.poses, np.eye(4))
+    write_calib(seq, np.eye(4))
+    write_times(seq, np.arange(num_scans) * 0.1)
+    return root

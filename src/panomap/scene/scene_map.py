@@ -66,8 +66,8 @@ class SceneMap:
             for i in range(0, len(xyz_m), self.chunk_points):
                 unit = self.normalizer.to_unit(xyz_m[i : i + self.chunk_points])
                 out.append(fn(torch.from_numpy(unit).to(self.device)).cpu().numpy())
-        if not out:
-            return fn(torch.zeros(0, 3, device=self.device)).cpu().numpy()
+            if not out:
+                return fn(torch.zeros(0, 3, device=self.device)).cpu().numpy()
         return np.concatenate(out)
 
     def sdf(self, xyz_m: np.ndarray) -> np.ndarray:

@@ -1,0 +1,45 @@
+# Fast on a 2-core CPU; see BENCHMARKS.md "Training throughput" for what each change costs and
+# buys. Same losses and samplers as paper.yaml; smaller batches and network, the semantic head
+# only on the surface points, the eikonal term on a subset of off-surface points, and a final
+# consolidation pass over the replay memory instead of many iterations per keyframe.
+data:
+  min_range_m: 1.5
+  max_range_m: 80.0
+  remove_dynamic: true
+model:
+  encoding: fourier
+  fourier_sigma: 8.0
+  num_frequencies: 64
+  hidden_dim: 128
+  num_hidden_layers: 3
+  semantic_hidden_dim: 64
+  semantic_num_hidden_layers: 2
+  activation: relu
+sampling:
+  keyframe_every: 3
+  surface_points_per_iter: 4096
+  instance_points_per_iter: 256
+  off_surface_points_per_iter: 4096
+  replay_old_fraction: 0.75
+  off_surface_global: 0.55
+  off_surface_local: 0.35
+  off_surface_near: 0.10
+  near_surface_sigma_m: 0.1
+  replay_voxel_size_m: 0.2
+  replay_points_per_voxel: 2
+  replay_max_points: 1000000
+loss:
+  eikonal_points_per_iter: 1024
+  surface_weight: 3.0
+  eikonal_weight: 0.1
+  normal_weight: 0.1
+  off_surface_weight: 0.1
+  off_surface_alpha_per_m: 50.0
+  semantic_weight: 0.1
+train:
+  iterations_per_keyframe: 10
+  final_iterations: 300
+  learning_rate: 1.0e-3
+  checkpoint_every_keyframes: 10
+  device: auto
+  num_threads: 1
