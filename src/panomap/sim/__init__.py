@@ -76,7 +76,7 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
     stats = run_scans(city, lidar, poses, cars, people, seq_dir, gt_dir / CHECKPOINT_NAME,
                       seed=seed, tag=f"{preset.name}:{seed}:{len(poses)}", progress=progress,
                       checkpoint_every=checkpoint_every)
-    gt.write_mesh_ply(gt_dir / "mesh.ply", city.full_mesh())
+    gt.write_mesh_ply(gt_dir / "mesh.ply", (m for _, m in city.iter_tiles()))
     gt.write_instances(gt_dir, layout.parked)
     meta = {"preset": preset.name, "seed": int(seed), "num_scans": len(poses),
             "half_size_m": preset.half_size_m, "num_parked_cars": len(layout.parked),

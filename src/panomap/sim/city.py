@@ -78,6 +78,3 @@ class City:
     def iter_tiles(self) -> Iterator[tuple[tuple[int, int], LabelledMesh]]:
         for key in self.tile_keys():
             yield key, self.tile_mesh(key)
-
-    def full_mesh(self) -> LabelledMesh:
-        return LabelledMesh.concat([m for _, m in self.iter_tiles()])

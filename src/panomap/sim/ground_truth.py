@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -25,36 +27,51 @@ def _atomic(path: Path, write) -> Path:
     return path
 
 
-def write_mesh_ply(path: Path, mesh: LabelledMesh) -> Path:
+_VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
+_FACE = np.dtype([("vertex_indices", "<i4", (3,)), ("semantic", "<u2"), ("instance", "<u2")])
+_FACE_BODY = np.dtype([("n", "u1"), ("v", "<i4", (3,)), ("semantic", "<u2"), ("instance", "<u2")])
+
+
+def write_mesh_ply(path: Path, meshes: LabelledMesh | Iterable[LabelledMesh]) -> Path:
     """A binary PLY with float vertices and faces carrying ``semantic`` and ``instance``.
 
-    plyfile writes list properties one row at a time (minutes for a city), so plyfile makes the
-    header and numpy writes the body in the identical packed layout; plyfile reads it back.
+    ``meshes`` may be an iterator (the city's tiles): vertices and faces are streamed to two body
+    files, so only one tile is in memory. plyfile writes list properties one row at a time
+    (minutes for a city), so plyfile makes the header and numpy writes the body in the same
+    packed layout; plyfile reads the result back.
     """
     from plyfile import PlyData, PlyElement
 
-    vertex = np.empty(len(mesh.vertices), [("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
-    for k, name in enumerate("xyz"):
-        vertex[name] = mesh.vertices[:, k]
-    face = np.empty(mesh.num_faces, [("vertex_indices", "<i4", (3,)), ("semantic", "<u2"),
-                                     ("instance", "<u2")])
-    face["vertex_indices"] = mesh.faces
-    face["semantic"] = mesh.semantic
-    face["instance"] = mesh.instance
-    header = PlyData([PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face")],
-                     byte_order="<").header
-    body = np.empty(mesh.num_faces, [("n", "u1"), *face.dtype.descr])
-    body["n"] = 3
-    for name in face.dtype.names:
-        body[name] = face[name]
+    if isinstance(meshes, LabelledMesh):
+        meshes = [meshes]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    vbody, fbody = path.with_name(path.name + ".v"), path.with_name(path.name + ".f")
+    nv = nf = 0
+    with open(vbody, "wb") as fv, open(fbody, "wb") as ff:
+        for mesh in meshes:
+            v = np.empty(len(mesh.vertices), _VERTEX)
+            for k, name in enumerate("xyz"):
+                v[name] = mesh.vertices[:, k]
+            f = np.empty(mesh.num_faces, _FACE_BODY)
+            f["n"], f["v"] = 3, mesh.faces + nv
+            f["semantic"], f["instance"] = mesh.semantic, mesh.instance
+            fv.write(v.tobytes())
+            ff.write(f.tobytes())
+            nv, nf = nv + len(v), nf + len(f)
+    header = PlyData([PlyElement.describe(np.empty(nv, _VERTEX), "vertex"),
+                      PlyElement.describe(np.empty(nf, _FACE), "face")], byte_order="<").header
 
     def write(p: Path) -> None:
-        with open(p, "wb") as f:
-            f.write((header + "\n").encode("ascii"))
-            f.write(vertex.tobytes())
-            f.write(body.tobytes())
+        with open(p, "wb") as out:
+            out.write((header + "\n").encode("ascii"))
+            for body in (vbody, fbody):
+                with open(body, "rb") as src:
+                    shutil.copyfileobj(src, out, length=1 << 24)
 
-    return _atomic(path, write)
+    _atomic(path, write)
+    vbody.unlink()
+    fbody.unlink()
+    return path
 
 
 def write_instances(gt_dir: Path, parked: list[ParkedCar]) -> Path:

@@ -18,15 +18,18 @@ def read_labelled_mesh(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     if not path.is_file():
         raise DataError(f"{path}: the ground-truth mesh is missing; run `panomap simulate` first.")
-    ply = PlyData.read(str(path))
+    # A known list length lets plyfile read the faces as one array, not row by row.
+    ply = PlyData.read(str(path), known_list_len={"face": {"vertex_indices": 3}})
     v = np.stack([ply["vertex"][k] for k in "xyz"], axis=1).astype(np.float64)
     face = ply["face"]
     faces = np.stack(face["vertex_indices"]).astype(np.int64)
     return v, faces, np.asarray(face["semantic"], np.int64)
 
 
-def write_preview(out: Path, png: Path | None = None, dpi: int = 110) -> Path:
-    """Render ``out``'s ground truth and trajectory to ``png`` (default ``out/preview.png``)."""
+def write_preview(out: Path, png: Path | None = None, dpi: int = 110, margin_m: float = 60.0
+                  ) -> Path:
+    """Render ``out``'s ground truth and trajectory to ``png`` (default ``out/preview.png``),
+    cropped to ``margin_m`` around the trajectory (a 1 km city is mostly never visited)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -41,6 +44,11 @@ def write_preview(out: Path, png: Path | None = None, dpi: int = 110) -> Path:
     png = Path(png) if png else out / "preview.png"
     v, f, sem = read_labelled_mesh(out / "ground_truth" / "mesh.ply")
     poses = SemanticKittiSequence(out).poses
+    lo = poses[:, :2, 3].min(0) - margin_m
+    hi = poses[:, :2, 3].max(0) + margin_m
+    centre = v[f].mean(1)[:, :2]
+    inside = np.all((centre >= lo) & (centre <= hi), axis=1)
+    f, sem = f[inside], sem[inside]
     tri = v[f]
     normal_z = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(normal_z, axis=1)
@@ -59,7 +67,7 @@ def write_preview(out: Path, png: Path | None = None, dpi: int = 110) -> Path:
     ax.plot(poses[:, 0, 3], poses[:, 1, 3], color="white", lw=3.0)
     ax.plot(poses[:, 0, 3], poses[:, 1, 3], color="black", lw=1.2, label="ego trajectory")
     ax.plot(*poses[0, :2, 3], "o", color="black", ms=6)
-    lo, hi = v[:, :2].min(0), v[:, :2].max(0)
+    lo, hi = np.maximum(lo, v[:, :2].min(0)), np.minimum(hi, v[:, :2].max(0))
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
