@@ -51,7 +51,8 @@ def run_scans(city: City, lidar: LidarModel, poses: np.ndarray, cars: list[Movin
         from tqdm import tqdm
 
         steps = tqdm(steps, total=len(poses), initial=start, desc="scans", unit="scan")
-    radius = lidar.max_range_m + 5.0
+    # Objects belong to the tile of their anchor but reach up to ~15 m beyond it.
+    radius = lidar.max_range_m + 20.0
     for k in steps:
         xy = poses[k, :2, 3]
         static = city.scene_at(xy, radius)
