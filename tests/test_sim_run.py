@@ -67,3 +67,24 @@ def test_cli_rejects_an_unknown_preset(tmp_path: Path, capsys):
     assert exit_.value.code == 2
     assert "huge" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_bad_seed_and_bad_output_folder_are_one_sentence_errors(tmp_path: Path):
+    from panomap.errors import ConfigError, DataError
+
+    with pytest.raises(ConfigError, match="seed"):
+        simulate("tiny", -1, tmp_path / "neg", num_scans=1)
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(DataError, match="not a folder"):
+        simulate("tiny", 1, blocker, num_scans=1)
+
+
+def test_a_shorter_rerun_leaves_no_scans_without_poses(tmp_path: Path):
+    from panomap.io import open_dataset
+
+    out = tmp_path / "rerun"
+    simulate("tiny", 4, out, num_scans=3)
+    simulate("tiny", 4, out, num_scans=2)
+    ds = open_dataset(out)
+    assert len(ds) == 2 and len(ds.poses) == 2

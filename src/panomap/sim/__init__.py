@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from panomap.errors import ConfigError, DataError
 from panomap.sim.presets import PRESETS, Preset, get_preset
 
 __all__ = ["PRESETS", "Preset", "get_preset", "simulate"]
@@ -23,6 +24,14 @@ def _streams(seed: int) -> dict[str, np.random.Generator]:
     names = ("layout", "ego", "movers")
     seqs = np.random.SeedSequence([int(seed), 0x5C17]).spawn(len(names))
     return {n: np.random.default_rng(s) for n, s in zip(names, seqs, strict=True)}
+
+
+def _remove_extra_scans(seq_dir: Path, num_scans: int) -> None:
+    """An earlier, longer run into the same folder must not leave scans without poses."""
+    for sub, ext in (("velodyne", ".bin"), ("labels", ".label")):
+        for f in (seq_dir / sub).glob(f"*{ext}"):
+            if not f.stem.isdigit() or int(f.stem) >= num_scans:
+                f.unlink()
 
 
 def plan(preset: Preset, seed: int):
@@ -60,11 +69,16 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
         preset = get_preset(preset, num_scans)
     elif num_scans is not None:
         preset = get_preset(preset.name, num_scans)
+    if int(seed) < 0:
+        raise ConfigError(f"the simulator seed must be 0 or more, not {seed}.")
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise DataError(f"{out}: exists and is not a folder, so the city cannot be written there.")
     seq_dir = out / "sequences" / "00"
     gt_dir = out / "ground_truth"
     seq_dir.mkdir(parents=True, exist_ok=True)
     gt_dir.mkdir(parents=True, exist_ok=True)
+    _remove_extra_scans(seq_dir, preset.num_scans)
 
     layout, poses, cars, people = plan(preset, seed)
     write_calib(seq_dir, TR_CAM_FROM_VELO)
