@@ -101,8 +101,9 @@ def build_layout(preset: Preset, rng: np.random.Generator) -> Layout:
             _street(lay, side, rng)
             if rng.random() < preset.parked_side_prob:
                 _parking(lay, side, preset, rng, car_counter)
-            lay.walks.append((side.at(0.0, PARK_OUTER + WALK_W / 2),
-                              side.at(side.length, PARK_OUTER + WALK_W / 2)))
+            # People walk on the inner part of the sidewalk, clear of trunks and lamp posts.
+            lay.walks.append((side.at(0.0, PARK_OUTER + 0.7 * WALK_W),
+                              side.at(side.length, PARK_OUTER + 0.7 * WALK_W)))
         _garden(lay, (x0, x1, y0, y1), rng, taken)
     return lay
 
