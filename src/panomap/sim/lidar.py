@@ -23,8 +23,10 @@ TR_CAM_FROM_VELO = np.array([
 ])
 
 # Diffuse reflectivity per raw label; lane paint and sign sheeting are bright, asphalt is dark.
-_ALBEDO = {40: 0.22, 44: 0.26, 48: 0.32, 60: 0.75, 72: 0.38, 50: 0.42, 51: 0.3, 70: 0.45,
-           71: 0.28, 80: 0.5, 81: 0.95, 10: 0.35, 252: 0.35, 254: 0.3}
+# Tuned towards KITTI seq 00's remission percentiles (10/50/90 %: 0.07 / 0.30 / 0.46); the
+# small preset gives 0.17 / 0.29 / 0.48.
+_ALBEDO = {40: 0.4, 44: 0.4, 48: 0.42, 60: 0.75, 72: 0.32, 50: 0.4, 51: 0.35, 70: 0.26,
+           71: 0.22, 80: 0.45, 81: 0.95, 10: 0.35, 252: 0.35, 254: 0.3}
 ALBEDO_LUT = np.full(1 << 16, 0.3, np.float32)
 for _k, _v in _ALBEDO.items():
     ALBEDO_LUT[_k] = _v
@@ -130,14 +132,16 @@ def scan(lidar: LidarModel, dirs_sensor: np.ndarray, pose: np.ndarray, static: M
     albedo = ALBEDO_LUT[sem]
     # Car paint differs per car: spread its albedo by instance, reproducibly.
     is_car = (sem == 10) | (sem == 252)
-    albedo = np.where(is_car, 0.1 + 0.6 * np.mod(inst * 0.6180339, 1.0), albedo)
+    albedo = np.where(is_car, 0.05 + 0.5 * np.mod(inst * 0.6180339, 1.0), albedo)
     frac = t / lidar.max_range_m
     p_drop = lidar.base_dropout + 0.35 * frac**2 * (1.0 - albedo) + np.where(cos < 0.06, 0.5, 0.0)
     keep = rng.random(len(t)) >= p_drop
     noisy = t + rng.normal(0.0, lidar.range_noise_m, len(t))
     retro = sem == 81  # sign sheeting reflects back regardless of the angle
-    shade = np.where(retro, 1.0, 0.25 + 0.75 * cos)
-    rem = albedo * shade * (1.0 - 0.25 * frac) + rng.normal(0.0, 0.02, len(t))
+    shade = np.where(retro, 1.0, 0.55 + 0.45 * cos)
+    # Surface texture and grime: a log-normal spread per return, as wide as in real scans.
+    texture = np.exp(rng.normal(0.0, 0.3, len(t)))
+    rem = albedo * shade * (1.0 - 0.3 * frac) * texture
     rem = np.clip(rem, 0.0, 0.99).astype(np.float32)
     ki = idx[keep]
     pts = (dirs_sensor[ki] * noisy[keep, None]).astype(np.float32)
