@@ -88,3 +88,11 @@ def test_a_shorter_rerun_leaves_no_scans_without_poses(tmp_path: Path):
     simulate("tiny", 4, out, num_scans=2)
     ds = open_dataset(out)
     assert len(ds) == 2 and len(ds.poses) == 2
+
+
+def test_too_many_scans_for_a_small_city_is_a_config_error(tmp_path: Path):
+    from panomap.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="too small"):
+        simulate("tiny", 1, tmp_path / "long", num_scans=200)
+    assert not (tmp_path / "long").exists()

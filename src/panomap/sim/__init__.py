@@ -8,6 +8,7 @@ scan for sensor noise), so the same seed gives the same bytes and a run can resu
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +45,10 @@ def plan(preset: Preset, seed: int):
     layout = build_layout(preset, rng["layout"])
     route, start = ego_route(layout.net, preset.num_scans * 1.0 + 40.0, rng["ego"])
     s = ego_arc_lengths(route, start, preset.num_scans, rng["ego"])
+    if s[-1] > route.length:
+        raise ConfigError(
+            f"the {preset.name} city is too small for {preset.num_scans} scans (its drive ends "
+            f"after {route.length - start:.0f} m); use fewer scans or a larger preset.")
     xy, yaw = route.at(s)
     poses = vehicle_poses(layout.net, xy, yaw)
     cars = spawn_cars(layout, route, s, preset.num_moving_cars, rng["movers"])
@@ -68,19 +73,19 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
     if isinstance(preset, str):
         preset = get_preset(preset, num_scans)
     elif num_scans is not None:
-        preset = get_preset(preset.name, num_scans)
+        get_preset(preset.name, num_scans)  # validates the count
+        preset = replace(preset, num_scans=int(num_scans))
     if int(seed) < 0:
         raise ConfigError(f"the simulator seed must be 0 or more, not {seed}.")
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise DataError(f"{out}: exists and is not a folder, so the city cannot be written there.")
+    layout, poses, cars, people = plan(preset, seed)  # fails before anything is written
     seq_dir = out / "sequences" / "00"
     gt_dir = out / "ground_truth"
     seq_dir.mkdir(parents=True, exist_ok=True)
     gt_dir.mkdir(parents=True, exist_ok=True)
     _remove_extra_scans(seq_dir, preset.num_scans)
-
-    layout, poses, cars, people = plan(preset, seed)
     write_calib(seq_dir, TR_CAM_FROM_VELO)
     write_poses(seq_dir, poses, TR_CAM_FROM_VELO)
     write_times(seq_dir, 0.1 * np.arange(len(poses)))
