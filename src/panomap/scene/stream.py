@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from panomap.config import DataConfig, SamplingConfig
+from panomap.errors import DataError
 from panomap.io.base import Dataset, Scan
 from panomap.io.labels import is_dynamic_or_outlier, to_train_ids
 from panomap.scene.normalize import Normalizer
@@ -85,7 +86,10 @@ def prepare_keyframe(
     inside = norm.inside(xyz)
     normal = normals_s @ scan.pose[:3, :3].T.astype(np.float32)
     if scan.semantic is not None:
-        label = to_train_ids(scan.semantic)
+        try:
+            label = to_train_ids(scan.semantic)
+        except ValueError as err:
+            raise DataError(f"{scan.path or f'scan {scan.index}'}: {err}.") from None
     else:
         label = np.zeros(len(xyz), np.uint8)
     xyz, normal, label = xyz[inside].astype(np.float32), normal[inside], label[inside]

@@ -81,11 +81,12 @@ class Trainer:
         return terms
 
     def train_keyframe(self, kf) -> None:
-        pool = Pool(self.memory.data, kf.as_points())
-        lo, hi = self.norm.unit_box(kf.xyz.min(axis=0), kf.xyz.max(axis=0))
-        for _ in range(self.cfg.train.iterations_per_keyframe):
-            self.step(pool, lo, hi)
-        self.memory.insert(kf.as_points(), self.rng)
+        if len(kf.xyz):  # a scan with no usable points only moves the stream on
+            pool = Pool(self.memory.data, kf.as_points())
+            lo, hi = self.norm.unit_box(kf.xyz.min(axis=0), kf.xyz.max(axis=0))
+            for _ in range(self.cfg.train.iterations_per_keyframe):
+                self.step(pool, lo, hi)
+            self.memory.insert(kf.as_points(), self.rng)
         self.stats["dropped_out_of_bounds"] += kf.dropped_out_of_bounds
         self.stats["removed_dynamic"] += kf.removed_dynamic
         self.stats["keyframes"] += 1
