@@ -94,12 +94,12 @@ class SamplingConfig(Section):
 class LossConfig(Section):
     """Weights of eq. (14); SDF values enter the losses in metres."""
 
-    eikonal_weight: float = Field(0.1, ge=0.0)
+    eikonal_weight: float = Field(1.0, ge=0.0)
     eikonal_points_per_iter: int | None = Field(
         None, ge=0, description="Off-surface points that get the eikonal term; None = all."
     )
     surface_weight: float = Field(3.0, ge=0.0, description="Per metre of |F| on the surface.")
-    normal_weight: float = Field(0.1, ge=0.0)
+    normal_weight: float = Field(1.0, ge=0.0)
     off_surface_weight: float = Field(0.1, ge=0.0)
     off_surface_alpha_per_m: float = Field(
         50.0, gt=0.0, description="alpha of psi = exp(-alpha |F|), F in metres."
@@ -162,6 +162,16 @@ class EvalConfig(Section):
 class InstanceConfig(Section):
     min_points: int = Field(100, ge=1, description="Skip cars seen with fewer points.")
     prior_path: str = Field("priors/car.pt", description="The trained category prior.")
+    fit_iterations: int = Field(100, ge=0, description="Adam steps on z per heading.")
+    fit_learning_rate: float = Field(5e-3, gt=0.0)
+    fit_max_points: int = Field(1500, ge=10, description="Observed points used per car.")
+    free_space: bool = Field(True, description="Add free-space samples along sensor rays.")
+    free_space_weight: float = Field(1.0, ge=0.0)
+    grid_resolution: int = Field(64, ge=8, description="Marching-cubes cells per unit cube.")
+    min_length_m: float = Field(3.8, gt=0.0, description="Sparse cars' boxes grow to this.")
+    min_width_m: float = Field(1.7, gt=0.0)
+    min_height_m: float = Field(1.4, gt=0.0)
+    box_margin_m: float = Field(0.2, ge=0.0, description="Scene faces this near a box go.")
 
 
 class Config(Section):

@@ -31,8 +31,8 @@ sampling:
 loss:
   eikonal_points_per_iter: 1024
   surface_weight: 3.0
-  eikonal_weight: 0.1
-  normal_weight: 0.1
+  eikonal_weight: 1.0
+  normal_weight: 1.0
   off_surface_weight: 0.1
   off_surface_alpha_per_m: 50.0
   semantic_weight: 0.1

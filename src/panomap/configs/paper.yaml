@@ -23,14 +23,14 @@ sampling:
   off_surface_local: 0.35       # lambda_l
   off_surface_near: 0.10        # lambda_n
   near_surface_sigma_m: 0.1     # sigma_h in METRES (the paper's 0.0003 of the unit cube is ~0.1 m on KITTI 00)
-loss:
+loss:                           # eq. (14) is an unweighted sum: every weight is 1
   eikonal_points_per_iter: null # eikonal on every point
-  surface_weight: 3.0
-  eikonal_weight: 0.1
-  normal_weight: 0.1
-  off_surface_weight: 0.1
-  off_surface_alpha_per_m: 50.0
-  semantic_weight: 0.1
+  surface_weight: 1.0
+  eikonal_weight: 1.0
+  normal_weight: 1.0
+  off_surface_weight: 1.0
+  off_surface_alpha_per_m: 50.0 # alpha >> 1 (per metre of |F|)
+  semantic_weight: 1.0
 train:
   iterations_per_keyframe: 30   # the paper's "epochs" (5 or 30)
   final_iterations: 0
