@@ -1,0 +1,138 @@
+"""``panomap eval-instances``: every completion method against the true car meshes.
+
+For each completed car (matched to ``ground_truth/instances.json`` by instance id) the true mesh
+is sampled on its whole surface, hidden side included, and compared with the prior's completion,
+Open3D Poisson and ball pivoting, a per-instance SIREN, and the scene map's own mesh cropped to
+the car's box. Metrics are both Chamfer definitions and F-scores at 0.05 m and 0.1 m, from
+:func:`panomap.eval.metrics.reconstruction_metrics`.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from panomap.errors import DataError
+from panomap.eval.metrics import reconstruction_metrics, sample_mesh_points
+from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisson_mesh, siren_mesh
+from panomap.instance.box import CarBox
+
+METHODS = ("prior", "poisson", "bpa", "siren", "scene")
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    methods: tuple[str, ...] = METHODS
+    num_points: int = 20_000
+    siren_steps: int = 800
+    thresholds_m: tuple[float, float] = (0.05, 0.1)
+
+
+def _read_json(path: Path):
+    if not path.is_file():
+        raise DataError(f"{path}: does not exist.")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError:
+        raise DataError(f"{path}: is not valid JSON.") from None
+
+
+def _scene_crop(run_dir: Path, box: CarBox, cache: dict):
+    """The scene map's mesh faces whose centroid lies in the car's box (grown by 0.2 m)."""
+    import trimesh
+
+    if "scene" not in cache:
+        path = run_dir / "mesh" / "scene.ply"
+        cache["scene"] = trimesh.load(path, process=False) if path.is_file() else None
+    scene = cache["scene"]
+    if scene is None:
+        return None
+    inside = box.contains(scene.triangles_center, 0.2)
+    inside &= scene.triangles_center[:, 2] > box.center[2] - box.size[2] / 2 + 0.08
+    return scene.submesh([np.flatnonzero(inside)], append=True) if inside.any() else None
+
+
+def _method_mesh(method: str, run_dir: Path, rec: dict, obs, box: CarBox, cfg, cache):
+    import trimesh
+
+    if method == "prior":
+        return trimesh.load(run_dir / "instances" / rec["mesh"], process=False)
+    if method == "poisson":
+        return poisson_mesh(obs["points"], obs["origins"], box)
+    if method == "bpa":
+        return ball_pivoting_mesh(obs["points"], obs["origins"])
+    if method == "siren":
+        return siren_mesh(obs["points"], obs["origins"], box, SirenSettings(steps=cfg.siren_steps))
+    if method == "scene":
+        return _scene_crop(run_dir, box, cache)
+    raise DataError(f"unknown method '{method}'; choose from {', '.join(METHODS)}.")
+
+
+def _metrics(mesh, gt_pts: np.ndarray, cfg: EvalSettings) -> dict | None:
+    if mesh is None or len(mesh.faces) == 0:
+        return None
+    pred = sample_mesh_points(mesh, cfg.num_points, seed=1)
+    near, far = (reconstruction_metrics(pred, gt_pts, t) for t in cfg.thresholds_m)
+    return {"chamfer_sq_m2": near["chamfer_sq_m2"], "chamfer_l1_m": near["chamfer_l1_m"],
+            "f_0.05": near["fscore"], "f_0.1": far["fscore"]}
+
+
+def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings(),
+                 progress: bool = True) -> dict:
+    """Per-car and mean metrics per method; also written to ``RUN/instances/eval.json``."""
+    from tqdm import tqdm
+
+    run_dir, gt_dir = Path(run_dir), Path(gt_dir)
+    done = _read_json(run_dir / "instances" / "instances.json")
+    truth = {g["instance_id"]: g for g in _read_json(gt_dir / "instances.json")}
+    cars, cache = [], {}
+    for rec in tqdm(done["cars"], desc="eval cars", unit="car", disable=not progress):
+        iid = rec["instance_id"]
+        if iid not in truth:
+            continue
+        obs = np.load(run_dir / "instances" / "observed" / f"{iid}.npz")
+        obs = {k: obs[k].astype(np.float64) for k in ("points", "origins")}
+        box = CarBox(np.array(rec["center_m"]), np.array(rec["size_m"]), rec["yaw_rad"])
+        gt_pts = sample_mesh_points(gt_dir / truth[iid]["mesh"], cfg.num_points, seed=0)
+        row = {"instance_id": iid, "num_points": rec["num_points"],
+               "car_type": truth[iid].get("car_type"), "methods": {}}
+        for method in cfg.methods:
+            mesh = _method_mesh(method, run_dir, rec, obs, box, cfg, cache)
+            row["methods"][method] = _metrics(mesh, gt_pts, cfg)
+            if mesh is not None and method not in ("prior", "scene"):
+                out = run_dir / "instances" / "baselines" / method / f"{iid}.ply"
+                out.parent.mkdir(parents=True, exist_ok=True)
+                mesh.export(out)
+        cars.append(row)
+    report = {"num_cars": len(cars), "cars": cars, "mean": _means(cars, cfg.methods, True),
+              "mean_own": _means(cars, cfg.methods, False)}
+    tmp = run_dir / "instances" / "eval.json.tmp"
+    tmp.write_text(json.dumps(report, indent=1) + "\n")
+    tmp.replace(run_dir / "instances" / "eval.json")
+    return report
+
+
+def _means(cars: list[dict], methods, common: bool) -> dict:
+    """Per-method means: over the cars where every method made a mesh (``common``, the fair
+    comparison), or over each method's own successes; with the number of cars averaged."""
+    if common:
+        cars = [c for c in cars if all(c["methods"].get(m) for m in methods)]
+    out = {}
+    for m in methods:
+        rows = [c["methods"][m] for c in cars if c["methods"].get(m)]
+        if rows:
+            out[m] = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+            out[m]["cars"] = len(rows)
+    return out
+
+
+def summary_rows(report: dict) -> list[tuple[str, ...]]:
+    """Table rows (method, CD sq, CD L1, F@0.05, F@0.1, cars) of the means."""
+    rows = []
+    for m, v in report["mean"].items():
+        rows.append((m, f"{v['chamfer_sq_m2']:.4f}", f"{v['chamfer_l1_m']:.3f}",
+                     f"{v['f_0.05']:.3f}", f"{v['f_0.1']:.3f}", str(v["cars"])))
+    return rows

@@ -1,0 +1,109 @@
+"""The panoptic map: the scene mesh with every car's triangles replaced by its completed mesh.
+
+Every face carries a class id (SemanticKITTI training id) and an instance id (0 for stuff), so a
+viewer or a metric can tell the car instances apart. Scene triangles are dropped where their
+centroid lies inside a car's box (grown a little, and above the ground so the road under the car
+stays); the completed car mesh takes their place.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from panomap.errors import DataError
+from panomap.instance.box import CarBox
+from panomap.io.labels import to_train_ids, train_colors
+
+CAR_TRAIN_ID = int(to_train_ids(np.array([10]))[0])
+
+
+@dataclass
+class PanopticMesh:
+    vertices: np.ndarray  # (V, 3) float64
+    faces: np.ndarray  # (F, 3) int64
+    face_semantic: np.ndarray  # (F,) train ids
+    face_instance: np.ndarray  # (F,) instance ids, 0 = stuff
+
+
+def face_labels(faces: np.ndarray, vertex_semantic: np.ndarray) -> np.ndarray:
+    """A face's class: the label two of its vertices agree on, else its first vertex's."""
+    lab = vertex_semantic[faces]
+    return np.where(lab[:, 1] == lab[:, 2], lab[:, 1], lab[:, 0])
+
+
+def _inside_car(centroids: np.ndarray, box: CarBox, margin_m: float, ground_clear_m: float):
+    local = box.to_box(centroids)
+    half = box.size / 2.0
+    horiz = np.all(np.abs(local[:, :2]) <= half[:2] + margin_m, axis=1)
+    vert = (local[:, 2] > -half[2] + ground_clear_m) & (local[:, 2] < half[2] + margin_m)
+    return horiz & vert
+
+
+def merge_cars(vertices: np.ndarray, faces: np.ndarray, face_semantic: np.ndarray,
+               cars: list[tuple[int, object, CarBox]], margin_m: float = 0.2,
+               ground_clear_m: float = 0.08) -> PanopticMesh:
+    """Scene mesh arrays plus (instance id, completed world trimesh, box) per car."""
+    keep = np.ones(len(faces), dtype=bool)
+    if len(faces):
+        centroids = vertices[faces].mean(axis=1)
+        for _, _, box in cars:
+            keep &= ~_inside_car(centroids, box, margin_m, ground_clear_m)
+    vs, fs = [vertices], [faces[keep]]
+    sem, inst = [face_semantic[keep]], [np.zeros(int(keep.sum()), dtype=np.int64)]
+    offset = len(vertices)
+    for iid, mesh, _ in cars:
+        vs.append(np.asarray(mesh.vertices, dtype=np.float64))
+        fs.append(np.asarray(mesh.faces, dtype=np.int64) + offset)
+        sem.append(np.full(len(mesh.faces), CAR_TRAIN_ID))
+        inst.append(np.full(len(mesh.faces), int(iid)))
+        offset += len(mesh.vertices)
+    return PanopticMesh(np.concatenate(vs), np.concatenate(fs), np.concatenate(sem),
+                        np.concatenate(inst))
+
+
+def write_panoptic_ply(path: Path, mesh: PanopticMesh) -> int:
+    """Binary PLY: vertex x y z + colour + semantic; face vertex_indices + semantic + instance."""
+    from plyfile import PlyData, PlyElement
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # A vertex takes the class of (one of) its faces so colour-per-vertex viewers show classes.
+    v_sem = np.zeros(len(mesh.vertices), dtype=np.int64)
+    v_sem[mesh.faces.reshape(-1)] = np.repeat(mesh.face_semantic, 3)
+    colors = train_colors(v_sem)
+    v = np.empty(len(mesh.vertices), dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"),
+                                            ("green", "u1"), ("blue", "u1"), ("semantic", "u1")])
+    for i, key in enumerate(("x", "y", "z")):
+        v[key] = mesh.vertices[:, i]
+    for i, key in enumerate(("red", "green", "blue")):
+        v[key] = colors[:, i]
+    v["semantic"] = v_sem
+    f = np.empty(len(mesh.faces), dtype=[("vertex_indices", "i4", (3,)), ("semantic", "u1"),
+                                         ("instance", "u4")])
+    f["vertex_indices"] = mesh.faces
+    f["semantic"] = mesh.face_semantic
+    f["instance"] = mesh.face_instance
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")]).write(str(tmp))
+    os.replace(tmp, path)
+    return path.stat().st_size
+
+
+def read_panoptic_ply(path: Path) -> PanopticMesh:
+    from plyfile import PlyData
+
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: panoptic mesh file does not exist.")
+    ply = PlyData.read(str(path))
+    v, f = ply["vertex"].data, ply["face"].data
+    if "instance" not in f.dtype.names:
+        raise DataError(f"{path}: has no per-face 'instance' property.")
+    faces = np.vstack(f["vertex_indices"]).astype(np.int64) if len(f) else np.zeros((0, 3), int)
+    return PanopticMesh(np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64), faces,
+                        np.asarray(f["semantic"], dtype=np.int64),
+                        np.asarray(f["instance"], dtype=np.int64))

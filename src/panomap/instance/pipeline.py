@@ -1,0 +1,119 @@
+"""``panomap instances``: extract the cars of a sequence, complete them, build the panoptic map.
+
+Writes ``RUN/instances/<id>.ply`` (completed car, world frame), ``RUN/instances/observed/<id>.npz``
+(the car's points and sensor origins, for evaluation and baselines), ``RUN/instances/
+instances.json`` (box, points, fit loss, heading flip per car; skipped cars) and
+``RUN/mesh/panoptic.ply``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from panomap.config import InstanceConfig
+from panomap.errors import DataError
+from panomap.instance.extract import BoxLimits, CarObservation, extract_instances
+from panomap.instance.fit import FitSettings, fit_car
+from panomap.instance.panoptic import face_labels, merge_cars, write_panoptic_ply
+
+
+@dataclass
+class InstanceSummary:
+    completed: list[dict] = field(default_factory=list)
+    skipped_sparse: dict[int, int] = field(default_factory=dict)
+    failed: list[int] = field(default_factory=list)
+    panoptic_path: Path | None = None
+    scene_mesh_used: bool = False
+
+
+def resolve_prior(path: str | Path) -> Path:
+    """The prior as given, else the one shipped in the package (``panomap/priors/car.pt``)."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    shipped = Path(__file__).resolve().parent.parent / "priors" / p.name
+    if shipped.is_file():
+        return shipped
+    raise DataError(f"{path}: prior file does not exist (train one with 'panomap prior train').")
+
+
+def fit_settings(cfg: InstanceConfig) -> FitSettings:
+    return FitSettings(iterations=cfg.fit_iterations, learning_rate=cfg.fit_learning_rate,
+                       max_points=cfg.fit_max_points, free_space=cfg.free_space,
+                       free_weight=cfg.free_space_weight, grid_resolution=cfg.grid_resolution)
+
+
+def box_limits(cfg: InstanceConfig) -> BoxLimits:
+    return BoxLimits(cfg.min_length_m, cfg.min_width_m, cfg.min_height_m)
+
+
+def _scene_arrays(run_dir: Path):
+    from panomap.mesh.ply import read_semantic_ply
+
+    path = run_dir / "mesh" / "scene.ply"
+    if not path.is_file():
+        return None
+    m = read_semantic_ply(path)
+    return m["vertices"], m["faces"], face_labels(m["faces"], m["semantic"].astype(np.int64))
+
+
+def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_dir: Path,
+                  progress: bool = True) -> tuple[list[dict], list[tuple], list[int]]:
+    """Fit every car; write its mesh and points; return (records, merge items, failed ids)."""
+    from tqdm import tqdm
+
+    settings = fit_settings(cfg)
+    records, items, failed = [], [], []
+    (out_dir / "observed").mkdir(parents=True, exist_ok=True)
+    for car in tqdm(cars, desc="cars", unit="car", disable=not progress):
+        np.savez_compressed(out_dir / "observed" / f"{car.instance_id}.npz",
+                            points=car.points.astype(np.float32),
+                            origins=car.origins.astype(np.float32))
+        result = fit_car(prior, car.box, car.points, car.origins, settings)
+        if result is None:
+            failed.append(car.instance_id)
+            continue
+        result.mesh.export(out_dir / f"{car.instance_id}.ply")
+        items.append((car.instance_id, result.mesh, result.box))
+        records.append({"instance_id": car.instance_id, "num_points": int(len(car.points)),
+                        **result.box.to_json(), "fit_loss": result.loss,
+                        "flipped": result.flipped, "mesh": f"{car.instance_id}.ply"})
+    return records, items, failed
+
+
+def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: int,
+                  cars: list[CarObservation] | None = None, skipped: dict | None = None,
+                  progress: bool = True) -> InstanceSummary:
+    """The whole command; ``cars`` may come from a detections file instead of the labels."""
+    from panomap.instance.prior import CarPrior
+
+    run_dir = Path(run_dir)
+    prior = CarPrior.load(resolve_prior(cfg.prior_path))
+    if cars is None:
+        cars, skipped = extract_instances(dataset, cfg.min_points, keyframe_every,
+                                          box_limits(cfg), progress=progress)
+    else:
+        skipped = {c.instance_id: len(c.points) for c in cars if len(c.points) < cfg.min_points}
+        cars = [c for c in cars if len(c.points) >= cfg.min_points]
+    out_dir = run_dir / "instances"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    records, items, failed = complete_cars(cars, prior, cfg, out_dir, progress)
+    summary = InstanceSummary(records, dict(skipped or {}), failed)
+    scene = _scene_arrays(run_dir)
+    summary.scene_mesh_used = scene is not None
+    if scene is None:
+        scene = (np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64))
+    pan = merge_cars(*scene, items, margin_m=cfg.box_margin_m)
+    summary.panoptic_path = run_dir / "mesh" / "panoptic.ply"
+    write_panoptic_ply(summary.panoptic_path, pan)
+    doc = {"prior": str(resolve_prior(cfg.prior_path)), "cars": records,
+           "skipped_sparse": {str(k): v for k, v in summary.skipped_sparse.items()},
+           "failed": failed, "min_points": cfg.min_points}
+    tmp = out_dir / "instances.json.tmp"
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(out_dir / "instances.json")
+    return summary

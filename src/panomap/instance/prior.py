@@ -1,0 +1,113 @@
+"""The category prior: a DeepSDF-style auto-decoder f(z, p) -> SDF, its loss and its file format.
+
+The decoder is an MLP over the concatenation [z, p] of a latent shape code and a point of the unit
+cube, with the input concatenated again half-way (DeepSDF's skip connection, which keeps the code
+and the coordinates available to the deeper layers) and a tanh output in the cube's units.
+Saved priors hold the decoder, its architecture and the training latents (their mean and spread
+initialise and regularise fitting); the optimiser state for resuming lives in a separate file so
+the shipped prior stays small.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from panomap.errors import DataError
+
+
+@dataclass(frozen=True)
+class PriorArch:
+    latent_dim: int = 64
+    hidden_dim: int = 256
+    num_layers: int = 6  # hidden layers; the skip re-enters before layer num_layers // 2
+    clamp_delta: float = 0.1  # delta of the clamped L1 loss, in unit-cube units
+    latent_sigma: float = 100.0  # prior std of z: the penalty is ||z||^2 / sigma^2
+
+
+class SdfDecoder(nn.Module):
+    """f_epsilon(z, p): (B, latent_dim) codes and (B, 3) points -> (B,) signed distances."""
+
+    def __init__(self, arch: PriorArch) -> None:
+        super().__init__()
+        self.arch = arch
+        d_in = arch.latent_dim + 3
+        self.skip_at = arch.num_layers // 2
+        layers = []
+        for i in range(arch.num_layers):
+            fan_in = d_in if i == 0 else arch.hidden_dim
+            fan_out = arch.hidden_dim - d_in if i + 1 == self.skip_at else arch.hidden_dim
+            layers.append(nn.Linear(fan_in, fan_out))
+        self.layers = nn.ModuleList(layers)
+        self.out = nn.Linear(arch.hidden_dim, 1)
+
+    def forward(self, z: torch.Tensor, p: torch.Tensor) -> torch.Tensor:
+        x_in = torch.cat([z, p], dim=-1)
+        x = x_in
+        for i, layer in enumerate(self.layers):
+            if i == self.skip_at:
+                x = torch.cat([x, x_in], dim=-1)
+            x = torch.relu(layer(x))
+        return torch.tanh(self.out(x)).squeeze(-1)
+
+
+def clamped_l1(pred: torch.Tensor, target: torch.Tensor, delta: float) -> torch.Tensor:
+    """Eq. (14): |clamp(f, delta) - clamp(s, delta)| per sample."""
+    return (pred.clamp(-delta, delta) - target.clamp(-delta, delta)).abs()
+
+
+def latent_penalty(z: torch.Tensor, sigma: float) -> torch.Tensor:
+    """||z||^2 / sigma^2 per code (the zero-mean Gaussian prior over shape codes)."""
+    return (z * z).sum(dim=-1) / sigma**2
+
+
+@dataclass
+class CarPrior:
+    """A trained prior: the decoder plus the latent codes of its training shapes."""
+
+    decoder: SdfDecoder
+    latents: torch.Tensor  # (num_shapes, latent_dim)
+    names: list[str]
+    info: dict
+
+    @property
+    def arch(self) -> PriorArch:
+        return self.decoder.arch
+
+    def mean_latent(self) -> torch.Tensor:
+        return self.latents.mean(dim=0)
+
+    def save(self, path: Path) -> None:
+        """Write atomically (temp file, then os.replace): a crash keeps the previous file."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        state = {k: v.detach().to(torch.float32).cpu() for k, v in
+                 self.decoder.state_dict().items()}
+        blob = {"format": "panomap-car-prior-1", "arch": asdict(self.arch), "decoder": state,
+                "latents": self.latents.detach().cpu().float(), "names": self.names,
+                "info": self.info}
+        tmp = path.with_name(path.name + ".tmp")
+        torch.save(blob, tmp)
+        tmp.replace(path)
+
+    @classmethod
+    def load(cls, path: Path, device: torch.device | str = "cpu") -> CarPrior:
+        path = Path(path)
+        if not path.is_file():
+            raise DataError(f"{path}: prior file does not exist (train one with "
+                            "'panomap prior train').")
+        try:
+            blob = torch.load(path, map_location=device, weights_only=True)
+        except Exception as err:  # torch raises several types for corrupt files
+            raise DataError(
+                f"{path}: is not a readable prior ({err.__class__.__name__})."
+            ) from None
+        if not isinstance(blob, dict) or blob.get("format") != "panomap-car-prior-1":
+            raise DataError(f"{path}: is not a panomap car prior file.")
+        decoder = SdfDecoder(PriorArch(**blob["arch"])).to(device)
+        decoder.load_state_dict(blob["decoder"])
+        decoder.eval()
+        return cls(decoder, blob["latents"].to(device), list(blob["names"]), dict(blob["info"]))

@@ -1,0 +1,130 @@
+"""Training the category prior as a DeepSDF auto-decoder: decoder weights and one latent per shape.
+
+Each step draws a few shapes and a random subset of each shape's cached samples, and minimises
+the mean clamped L1 loss plus the Gaussian latent penalty. Learning rates follow a cosine decay
+over the planned epochs (or the time limit). Every minute and at the end the prior is written
+atomically, and so is a resume file with the optimiser state, so ``--resume`` continues where a
+run stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from panomap.instance.prior import CarPrior, PriorArch, SdfDecoder, clamped_l1, latent_penalty
+
+
+@dataclass
+class PriorTraining:
+    epochs: int = 100
+    shapes_per_batch: int = 16
+    points_per_shape: int = 2048
+    decoder_lr: float = 1e-3
+    latent_lr: float = 2e-3
+    final_lr_fraction: float = 0.05
+    latent_init_std: float = 0.01
+    seed: int = 0
+    time_limit_s: float | None = None  # stop (with a checkpoint) after this much training time
+    checkpoint_every_s: float = 60.0
+    arch: PriorArch = field(default_factory=PriorArch)
+
+
+def resume_path(out: Path) -> Path:
+    """Where the optimiser state of a run writing ``out`` is kept (not part of the prior)."""
+    return Path(out).with_name(Path(out).stem + ".resume.pt")
+
+
+def _progress(epoch: int, elapsed_s: float, cfg: PriorTraining) -> float:
+    """Fraction of the run done: by epochs, or by time when a time limit is set (whichever leads).
+
+    The learning rate decays over this fraction, so a time-limited run still ends annealed.
+    """
+    t = epoch / max(cfg.epochs, 1)
+    if cfg.time_limit_s is not None:
+        t = max(t, elapsed_s / cfg.time_limit_s)
+    return min(t, 1.0)
+
+
+def _lr_factor(t: float, cfg: PriorTraining) -> float:
+    return cfg.final_lr_fraction + (1 - cfg.final_lr_fraction) * 0.5 * (1 + math.cos(math.pi * t))
+
+
+def _epoch(decoder, latents, samples, opt, cfg, gen) -> float:
+    """One pass over all shapes in random order; returns the mean clamped L1 loss."""
+    num_shapes, num_samples, _ = samples.shape
+    order = torch.randperm(num_shapes, generator=gen)
+    losses = []
+    for start in range(0, num_shapes, cfg.shapes_per_batch):
+        ids = order[start:start + cfg.shapes_per_batch]
+        pick = torch.randint(num_samples, (len(ids), cfg.points_per_shape), generator=gen)
+        batch = samples[ids[:, None], pick]  # (b, P, 4)
+        z = latents[ids][:, None, :].expand(-1, cfg.points_per_shape, -1)
+        pred = decoder(z.reshape(-1, z.shape[-1]), batch[..., :3].reshape(-1, 3))
+        data = clamped_l1(pred, batch[..., 3].reshape(-1), cfg.arch.clamp_delta).mean()
+        loss = data + latent_penalty(latents[ids], cfg.arch.latent_sigma).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(float(data.detach()))
+    return float(np.mean(losses))
+
+
+def _save(out, decoder, latents, names, opt, epoch, history, gen, cfg, elapsed_s) -> None:
+    info = {"epochs_done": epoch, "loss_history": history, "training": asdict(cfg),
+            "train_time_s": elapsed_s}
+    CarPrior(decoder, latents.detach().clone(), names, info).save(out)
+    state = {"optimizer": opt.state_dict(), "latents": latents.detach().clone(), "epoch": epoch,
+             "history": history, "rng": gen.get_state(), "decoder": decoder.state_dict(),
+             "elapsed_s": elapsed_s}
+    tmp = resume_path(out).with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(resume_path(out))
+
+
+def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTraining,
+                resume: bool = False, progress: bool = True) -> CarPrior:
+    """Train on (num_shapes, num_samples, 4) cached samples and write the prior to ``out``."""
+    from tqdm import tqdm
+
+    torch.manual_seed(cfg.seed)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    data = torch.from_numpy(np.ascontiguousarray(samples, dtype=np.float32))
+    decoder = SdfDecoder(cfg.arch)
+    latents = torch.nn.Parameter(torch.randn(len(names), cfg.arch.latent_dim) * cfg.latent_init_std)
+    opt = torch.optim.Adam([{"params": decoder.parameters(), "lr": cfg.decoder_lr},
+                            {"params": [latents], "lr": cfg.latent_lr}])
+    start, history, done_s = 0, [], 0.0
+    if resume and resume_path(out).is_file():
+        state = torch.load(resume_path(out), weights_only=False)
+        decoder.load_state_dict(state["decoder"])
+        with torch.no_grad():
+            latents.copy_(state["latents"])
+        opt.load_state_dict(state["optimizer"])
+        start, history = int(state["epoch"]), list(state["history"])
+        gen.set_state(state["rng"])
+        done_s = float(state.get("elapsed_s", 0.0))
+    began = last_save = time.monotonic()
+    bar = tqdm(range(start, cfg.epochs), desc="prior", unit="epoch", disable=not progress,
+               initial=start, total=cfg.epochs)
+    for epoch in bar:
+        t = _progress(epoch, done_s + time.monotonic() - began, cfg)
+        for group, base in zip(opt.param_groups, (cfg.decoder_lr, cfg.latent_lr), strict=True):
+            group["lr"] = base * _lr_factor(t, cfg)
+        history.append(_epoch(decoder, latents, data, opt, cfg, gen))
+        bar.set_postfix(loss=f"{history[-1]:.5f}", lr=f"{_lr_factor(t, cfg):.2f}")
+        now = time.monotonic()
+        elapsed = done_s + now - began
+        finished = epoch + 1 == cfg.epochs or _progress(epoch + 1, elapsed, cfg) >= 1.0
+        if finished or now - last_save > cfg.checkpoint_every_s:
+            _save(out, decoder, latents, names, opt, epoch + 1, history, gen, cfg, elapsed)
+            last_save = now
+        if finished:
+            break
+    decoder.eval()
+    return CarPrior.load(out)
