@@ -72,3 +72,22 @@ def test_tiles_weld_into_the_same_mesh_as_one_marching_cubes_call():
     assert m["chamfer_l1_m"] < 1e-6
     radius = np.linalg.norm(tiled.vertices, axis=1)
     np.testing.assert_allclose(radius, 3.0, atol=0.02)
+
+
+def test_map_mask_drops_unobserved_blobs_in_both_modes_alike():
+    from panomap.mesh.mask import MapMask
+
+    def sdf(x):  # the street plus a free-space blob 'the sensor never saw' at (-8, 6, 3)
+        return np.minimum(street_sdf(x), np.linalg.norm(x - [-8.0, 6.0, 3.0], axis=1) - 1.0)
+
+    g = scene_grid([-12, -10, -3], [12, 10, 10], -0.2, 6.2, 0.2)
+    rng = np.random.default_rng(0)
+    seen = rng.uniform([-12, -10, 0], [12, 10, 0], size=(20000, 3))  # the observed ground
+    mask = MapMask(seen, 0.5)
+    c2f = extract_mesh(sdf, g, coarse_to_fine=True, tile_cells=64, progress=False, mask=mask)
+    dense = extract_mesh(sdf, g, coarse_to_fine=False, tile_cells=64, progress=False, mask=mask)
+    np.testing.assert_array_equal(_sorted_rows(dense.vertices), _sorted_rows(c2f.vertices))
+    assert np.linalg.norm(c2f.vertices - [-8, 6, 3], axis=1).min() > 1.5  # the blob is gone
+    assert np.abs(c2f.vertices[:, 2]).max() < 0.5 + 0.2 * np.sqrt(3)  # only near the ground
+    open_mesh = extract_mesh(sdf, g, coarse_to_fine=True, tile_cells=64, progress=False)
+    assert np.linalg.norm(open_mesh.vertices - [-8, 6, 3], axis=1).min() < 1.01

@@ -141,6 +141,9 @@ class MeshConfig(Section):
         1.5, gt=0.0, description="Keep a cell if all corners are within this x its diagonal."
     )
     z_pad_cells: int = Field(2, ge=0, description="Cells added below Z_min and above Z_max.")
+    mask_distance_m: float | None = Field(
+        0.5, gt=0.0, description="Mesh only cells this close to a map point; None = everywhere."
+    )
     tile_cells: int = Field(128, ge=8, description="x/y tile size; bounds the memory.")
     query_chunk_points: int = Field(262_144, ge=1024)
 

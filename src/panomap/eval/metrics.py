@@ -17,7 +17,10 @@ from panomap.errors import DataError
 
 def nearest_distances(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     """For every point of ``src`` the distance to its nearest point in ``dst`` (metres)."""
-    tree = cKDTree(np.asarray(dst, dtype=np.float64))
+    # Duplicates (samples drawn with replacement) make k-d tree leaves unsplittable and queries
+    # hundreds of times slower; they do not change any nearest distance, so drop them.
+    dst = np.unique(np.asarray(dst, dtype=np.float64), axis=0)
+    tree = cKDTree(dst)
     dist, _ = tree.query(np.asarray(src, dtype=np.float64), k=1, workers=-1)
     return dist
 

@@ -4,10 +4,12 @@ The grid is cut into x/y tiles that share one node row, so memory depends on the
 not on the scene or the resolution. In a tile, coarse-to-fine evaluates the field on a lattice
 ``coarse_factor`` times coarser than the target, then halves the step level by level, keeping only
 cells that can hold the zero level: a sign change across the cell's corners, or all corners
-within ``safety`` x the cell diagonal of zero (a 1-Lipschitz SDF crossing the cell cannot be
-farther than that from any corner). The finest kept cells are exactly the cells dense marching
-cubes would turn into triangles, and their corner values are the same numbers, so both modes give
-the same surface; coarse-to-fine just never queries the empty space.
+within ``safety`` x the cell diagonal and the cell centre within ``safety`` x half the diagonal
+of zero (a surface point inside the cell is no farther than that from them, so a 1-Lipschitz SDF
+cannot exceed these values there). At the finest level only sign changes remain, which is
+exactly the set of cells that marching cubes turns into triangles. Their corner values are the
+same numbers dense querying gives, so both modes give the same surface; coarse-to-fine just never
+queries the empty space.
 """
 
 from __future__ import annotations
@@ -70,10 +72,14 @@ class _Tile:
         return self.values[c[..., 0], c[..., 1], c[..., 2]]
 
 
-def _active(vals: np.ndarray, diag_m: float, safety: float) -> np.ndarray:
-    lo, hi = vals.min(axis=1), vals.max(axis=1)
-    crossing = (lo <= 0) & (hi >= 0)
-    near = np.abs(vals).max(axis=1) <= safety * diag_m
+def _active(vals: np.ndarray, centre: np.ndarray | None, diag_m: float, safety: float
+            ) -> np.ndarray:
+    """Cells that may hold the zero level: a sign change, or (for a metric SDF) every corner
+    within the diagonal and the centre within half of it of the surface."""
+    crossing = (vals.min(axis=1) <= 0) & (vals.max(axis=1) >= 0)
+    if centre is None:
+        return crossing
+    near = (np.abs(vals).max(axis=1) <= safety * diag_m) & (np.abs(centre) <= safety * diag_m / 2)
     return crossing | near
 
 
@@ -90,16 +96,37 @@ def _lattice(n: np.ndarray, step: int) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
 
 
-def _fine_cells(tile: _Tile, field: _Field, coarse_factor: int, safety: float) -> np.ndarray:
+def _cell_centres(tile: _Tile, cells: np.ndarray, step: int) -> np.ndarray:
+    return tile.grid.nodes(*(cells + tile.start + step / 2).T)
+
+
+def _masked(tile: _Tile, cells: np.ndarray, step: int, mask) -> np.ndarray:
+    """Cells (of ``step`` nodes) whose centre is near the map; a cell of size ``step`` gets the
+    slack of its half-diagonal, so it is kept whenever any of its fine cells would be."""
+    if mask is None or len(cells) == 0:
+        return cells
+    # A fine cell inside lies within (step - 1) half-diagonals of this centre, and is kept
+    # within one fine half-diagonal of slack: together, step half-diagonals of fine cells.
+    slack = step * tile.grid.step_m * np.sqrt(3) / 2
+    return cells[mask(_cell_centres(tile, cells, step), slack)]
+
+
+def _fine_cells(tile: _Tile, field: _Field, coarse_factor: int, safety: float,
+                mask=None) -> np.ndarray:
     """Origins of the full-resolution cells that may hold the surface (coarse-to-fine)."""
     step = coarse_factor
     cells = _lattice(np.array(tile.values.shape) - 1, step)
     while True:
+        cells = _masked(tile, cells, step, mask)
+        if len(cells) == 0:
+            return cells
         corners = (cells[:, None, :] + step * _CORNERS[None]).reshape(-1, 3)
-        nodes = _unique_nodes(corners, tile.values.shape)
-        tile.fill(field, nodes)
-        keep = _active(tile.corner_values(cells, step), tile.grid.step_m * step * np.sqrt(3),
-                       safety)
+        centres = cells + step // 2 if step > 1 else None
+        todo = corners if centres is None else np.vstack([corners, centres])
+        tile.fill(field, _unique_nodes(todo, tile.values.shape))
+        centre_vals = None if centres is None else tile.values[tuple(centres.T)]
+        keep = _active(tile.corner_values(cells, step), centre_vals,
+                       tile.grid.step_m * step * np.sqrt(3), safety)
         cells = cells[keep]
         if step == 1 or len(cells) == 0:
             return cells
@@ -143,8 +170,11 @@ def weld(vertices: np.ndarray, faces: np.ndarray):
 
 def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
                  coarse_factor: int = 8, safety: float = 1.5, chunk: int = 262_144,
-                 tile_cells: int = 128, progress: bool = True) -> MeshResult:
-    """The zero level set of ``sdf_fn`` on ``grid`` as a welded triangle mesh in world metres."""
+                 tile_cells: int = 128, progress: bool = True, mask=None) -> MeshResult:
+    """The zero level set of ``sdf_fn`` on ``grid`` as a welded triangle mesh in world metres.
+
+    ``mask`` (a :class:`panomap.mesh.mask.MapMask` or None) limits both modes to the same cells.
+    """
     from tqdm import tqdm
 
     if coarse_factor < 1 or coarse_factor & (coarse_factor - 1):
@@ -161,9 +191,9 @@ def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
         cells[2] = total[2]
         tile = _Tile(grid, start, cells, coarse_factor if coarse_to_fine else 1)
         if coarse_to_fine:
-            fine = _fine_cells(tile, field, coarse_factor, safety)
+            fine = _fine_cells(tile, field, coarse_factor, safety, mask)
         else:
-            fine = _lattice(cells, 1)
+            fine = _masked(tile, _lattice(cells, 1), 1, mask)
             tile.fill(field, _lattice(cells + 1, 1))
         verts, faces = _tile_mesh(tile, fine)
         if len(faces):

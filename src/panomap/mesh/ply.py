@@ -45,7 +45,11 @@ def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise DataError(f"{path}: mesh file does not exist.")
-    ply = PlyData.read(str(path))
+    # All faces are triangles; telling plyfile so makes it read them as one array (much faster).
+    try:
+        ply = PlyData.read(str(path), known_list_len={"face": {"vertex_indices": 3}})
+    except Exception:  # noqa: BLE001 - a PLY with other polygons: read it the general way
+        ply = PlyData.read(str(path))
     v = ply["vertex"].data
     names = v.dtype.names
     if "semantic" not in names:

@@ -13,6 +13,7 @@ from panomap.errors import DataError
 from panomap.mesh.colour import label_colors, vertex_labels
 from panomap.mesh.extract import MeshResult, extract_mesh
 from panomap.mesh.grid import Grid, scene_grid
+from panomap.mesh.mask import MapMask
 from panomap.mesh.ply import write_semantic_ply
 
 
@@ -27,13 +28,26 @@ class SceneMesh:
 
 
 def grid_for_scene(scene, cfg: MeshConfig) -> Grid:
-    """The paper's grid over the scene box, its z slab from the map points' Z_min/Z_max."""
+    """The paper's grid over the map: G_min/G_max and Z_min/Z_max come from the map points.
+
+    The paper defines both from "the map"; the scene box the network was trained in is larger
+    (poses plus the sensor range), and the field there is unconstrained, so it is only a clip.
+    """
     xyz, _ = scene.map_points()
     if len(xyz) == 0:
-        raise DataError("the scene map holds no map points, so Z_min/Z_max are unknown.")
-    z = xyz[:, 2]
-    return scene_grid(scene.bounds_min_m, scene.bounds_max_m, float(z.min()), float(z.max()),
+        raise DataError("the scene map holds no map points, so G_min/G_max are unknown.")
+    pad = cfg.z_pad_cells * cfg.resolution_m
+    lo = np.maximum(xyz.min(axis=0) - pad, scene.bounds_min_m)
+    hi = np.minimum(xyz.max(axis=0) + pad, scene.bounds_max_m)
+    return scene_grid(lo, hi, float(xyz[:, 2].min()), float(xyz[:, 2].max()),
                       cfg.resolution_m, pad_nodes=cfg.z_pad_cells)
+
+
+def map_mask(scene, cfg: MeshConfig) -> MapMask | None:
+    """The near-the-map cell mask of ``cfg.mask_distance_m`` (None = mesh everywhere)."""
+    if cfg.mask_distance_m is None:
+        return None
+    return MapMask(scene.map_points()[0], cfg.mask_distance_m)
 
 
 def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
@@ -44,7 +58,7 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
     result = extract_mesh(scene.sdf, grid, coarse_to_fine=cfg.coarse_to_fine,
                           coarse_factor=cfg.coarse_factor, safety=cfg.refine_safety,
                           chunk=cfg.query_chunk_points, tile_cells=cfg.tile_cells,
-                          progress=progress)
+                          progress=progress, mask=map_mask(scene, cfg))
     labels = (vertex_labels(result.vertices, cfg.color_by, scene, cfg.query_chunk_points)
               if len(result.vertices) else np.zeros(0, np.uint8))
     sm = SceneMesh(result, labels, grid, time.perf_counter() - t0)

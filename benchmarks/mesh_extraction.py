@@ -1,0 +1,74 @@
+"""Mesh extraction time, dense vs coarse-to-fine, on one trained run (BENCHMARKS.md).
+
+    .venv/bin/python benchmarks/mesh_extraction.py RUN [--resolution-m 0.2] [--coarse-factor 8]
+
+Both modes mesh the same grid (the paper's eqs. 16-17 over the map) with the same SceneMap; the
+script reports SDF queries, wall time, triangles and how far apart the two surfaces are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+
+from panomap.config import MeshConfig
+from panomap.eval.metrics import reconstruction_metrics
+from panomap.mesh.extract import extract_mesh
+from panomap.mesh.scene_mesh import grid_for_scene, map_mask
+from panomap.scene import SceneMap
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run", type=Path)
+    ap.add_argument("--resolution-m", type=float, default=0.2)
+    ap.add_argument("--coarse-factor", type=int, default=8)
+    ap.add_argument("--safety", type=float, default=1.5)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--mask-distance-m", type=float, default=0.5,
+                    help="Near-the-map mask of both modes; 0 = mesh everywhere.")
+    ap.add_argument("--out", type=Path, default=None, help="Write the numbers as JSON here.")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    scene = SceneMap.load(args.run)
+    cfg = MeshConfig(resolution_m=args.resolution_m, coarse_factor=args.coarse_factor,
+                     refine_safety=args.safety, mask_distance_m=args.mask_distance_m or None)
+    mask = map_mask(scene, cfg)
+    grid = grid_for_scene(scene, cfg)
+    rows = {}
+    for name, c2f in (("coarse-to-fine", True), ("dense", False)):
+        t0 = time.perf_counter()
+        r = extract_mesh(scene.sdf, grid, coarse_to_fine=c2f, coarse_factor=cfg.coarse_factor,
+                         safety=cfg.refine_safety, chunk=cfg.query_chunk_points,
+                         tile_cells=cfg.tile_cells, mask=mask)
+        rows[name] = {"seconds": time.perf_counter() - t0, "queries": r.num_queries,
+                      "triangles": len(r.faces), "vertices": len(r.vertices), "result": r}
+    a, b = rows["coarse-to-fine"]["result"], rows["dense"]["result"]
+    gap = reconstruction_metrics(a.vertices, b.vertices, threshold_m=1e-4)
+    out = {
+        "run": str(args.run), "resolution_m": args.resolution_m,
+        "coarse_factor": args.coarse_factor, "safety": args.safety,
+        "mask_distance_m": cfg.mask_distance_m,
+        "grid_nodes": grid.shape, "grid_num_nodes": grid.num_nodes,
+        "n_x": grid.n_x, "n_z": grid.n_z, "z_start": grid.z_start,
+        **{f"{k}_{q}": v[q] for k, v in rows.items()
+           for q in ("seconds", "queries", "triangles", "vertices")},
+        "speedup": rows["dense"]["seconds"] / rows["coarse-to-fine"]["seconds"],
+        "query_ratio": rows["dense"]["queries"] / rows["coarse-to-fine"]["queries"],
+        "surface_gap_chamfer_l1_m": gap["chamfer_l1_m"],
+        "vertices_identical_fraction": min(gap["precision"], gap["recall"]),
+    }
+    text = json.dumps(out, indent=2)
+    print(text)
+    if args.out:
+        args.out.write_text(text)
+    print(f"dense / coarse-to-fine time: {out['speedup']:.1f}x, queries {out['query_ratio']:.1f}x,"
+          f" triangles {len(b.faces)} vs {len(a.faces)}, gap {gap['chamfer_l1_m']:.2e} m")
+
+
+if __name__ == "__main__":
+    main()
