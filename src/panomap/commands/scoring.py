@@ -54,7 +54,7 @@ def evaluate_run(run_dir: Path, gt: Path, eval_cfg) -> dict:
 def print_results(results: dict[str, dict], title: str) -> None:
     from panomap.eval.table import comparison_table, per_class_table, prbonn_table
 
-    con = Console()
+    con = Console(width=max(Console().width, 110))  # the tables need ~105 columns
     con.print(comparison_table(results, title))
     con.print(prbonn_table(results))
     con.print(per_class_table(results))

@@ -1,0 +1,49 @@
+"""`panomap demo` end to end on the tiny city with a fast config, and the CLI's error path."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from panomap.cli import main
+from panomap.demo import run_demo
+from panomap.mesh.ply import read_semantic_ply
+
+# cpu.yaml, shortened so that the whole pipeline fits the test budget; the demo uses it as is.
+FAST = {
+    "train": {"iterations_per_keyframe": 3, "final_iterations": 60},
+    "mesh": {"resolution_m": 0.4},
+    "eval": {"num_sample_points": 100_000, "miou_max_points": 50_000},
+}
+
+
+def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
+    t0 = time.perf_counter()
+    run = tmp_path / "run"
+    s = run_demo(out=run, preset="tiny", data=tiny_city, overrides=FAST, tsdf_voxel_m=0.2)
+    assert time.perf_counter() - t0 < 180
+    for name in ("config.yaml", "scene_model.pt", "mesh/scene.ply", "metrics.json",
+                 "tsdf/mesh/scene.ply", "tsdf/metrics.json", "demo.json"):
+        assert (run / name).is_file(), name
+    for png in ("render_panomap.png", "render_tsdf.png"):
+        assert 5_000 < (run / png).stat().st_size < 300_000
+    m = json.loads((run / "metrics.json").read_text())
+    # Loose floors for a 60-iteration map: a real surface and real labels, not the targets.
+    assert m["paper"]["fscore"] > 0.5 and m["paper"]["num_pred"] == 100_000
+    assert m["semantic"]["miou"] > 0.3 and "road" in m["semantic"]["per_class"]
+    assert set(m["prbonn"]["by_threshold"]) == {"0.1", "0.2"}
+    assert s["tsdf"]["memory"]["map_bytes"] > m["memory"]["map_bytes"] > 0
+    mesh = read_semantic_ply(run / "mesh" / "scene.ply")
+    assert len(mesh["faces"]) > 1000
+    assert {9, 13} <= set(np.unique(mesh["semantic"]).tolist())  # road and building
+
+
+def test_cli_reports_a_missing_run_in_one_sentence(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["mesh", str(tmp_path / "nope")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "scene_model.pt" in err and "Traceback" not in err
