@@ -1,0 +1,58 @@
+"""Fitting the shipped prior to a partial car: the front/back flip is found, the car completed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from panomap.eval.metrics import reconstruction_metrics, sample_mesh_points
+from panomap.instance.box import CarBox
+from panomap.instance.fit import FitSettings, fit_car, free_space_points
+from panomap.instance.pipeline import resolve_prior
+from panomap.instance.prior import CarPrior
+from panomap.sim.cars import HELDOUT_SEED_BASE, make_car
+
+
+@pytest.fixture(scope="module")
+def prior() -> CarPrior:
+    return CarPrior.load(resolve_prior("priors/car.pt"))
+
+
+def test_shipped_prior_is_small_enough(prior) -> None:
+    path = resolve_prior("priors/car.pt")
+    assert path.stat().st_size <= 2.4e6
+    assert prior.latents.shape[1] == prior.arch.latent_dim
+
+
+def test_front_back_flip_is_found_on_a_half_car(prior) -> None:
+    torch.set_num_threads(1)
+    car = make_car(HELDOUT_SEED_BASE + 3, "sedan")  # a shape the prior never trained on
+    yaw, pos = 0.4, np.array([10.0, 5.0, 0.0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    pts = sample_mesh_points(car.mesh, 6000, seed=2)
+    half = pts[pts[:, 0] > 0.0]  # only the front half was seen
+    world = half @ R.T + pos
+    truth = CarBox(pos + [0.0, 0.0, car.size_m[2] / 2], np.array(car.size_m), yaw)
+    # The detector got the heading backwards; the fit must turn it round.
+    result = fit_car(prior, truth.flipped(), world, None,
+                     FitSettings(iterations=30, max_points=1000, grid_resolution=48))
+    assert result is not None and result.flipped
+    assert np.cos(result.box.yaw - yaw) == pytest.approx(1.0, abs=1e-9)
+    whole = sample_mesh_points(car.mesh, 10000, seed=4) @ R.T + pos
+    got = reconstruction_metrics(sample_mesh_points(result.mesh, 10000), whole, 0.1)
+    assert got["chamfer_l1_m"] < 0.08  # metres, hidden rear half included
+    assert got["fscore"] > 0.8
+
+
+def test_free_space_points_lie_between_sensor_and_hit() -> None:
+    rng = np.random.default_rng(0)
+    hits = np.array([[10.0, 0.0, 1.0], [0.0, 0.3, 0.5]])
+    origins = np.zeros((2, 3))
+    free = free_space_points(hits, origins, FitSettings(free_per_point=4), rng).reshape(2, 4, 3)
+    for hit, f in zip(hits, free, strict=True):
+        d = np.linalg.norm(hit)
+        t = np.linalg.norm(f, axis=1)
+        assert np.all(t < d) and np.all(t > 0)
+        assert np.allclose(np.cross(f, hit), 0.0, atol=1e-9)  # on the ray

@@ -1,0 +1,69 @@
+"""``panomap instances`` on the tiny city: cars completed, panoptic PLY ids match instances.json."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import torch
+
+from panomap.cli import main
+from panomap.instance.panoptic import CAR_TRAIN_ID, read_panoptic_ply
+from panomap.io.labels import to_train_ids, train_colors
+from panomap.mesh.ply import write_semantic_ply
+
+
+def _scene_mesh_from_ground_truth(gt_dir, out_path) -> tuple[int, int]:
+    """Stand in for a scene-map mesh: the true static mesh, parked cars included."""
+    from plyfile import PlyData
+
+    ply = PlyData.read(str(gt_dir / "mesh.ply"))
+    v, f = ply["vertex"].data, ply["face"].data
+    verts = np.stack([v["x"], v["y"], v["z"]], axis=1)
+    faces = np.vstack(f["vertex_indices"])
+    vsem = np.zeros(len(verts), dtype=np.int64)
+    vsem[faces.reshape(-1)] = np.repeat(to_train_ids(f["semantic"]), 3)
+    write_semantic_ply(out_path, verts, faces, train_colors(vsem), vsem)
+    return len(faces), int(np.sum(f["semantic"] == 10))
+
+
+def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
+    torch.set_num_threads(1)
+    run = tmp_path / "run"
+    num_scene, num_car = _scene_mesh_from_ground_truth(tiny_city / "ground_truth",
+                                                    run / "mesh" / "scene.ply")
+    cfg = tmp_path / "fast.yaml"
+    cfg.write_text("instance:\n  fit_iterations: 5\n  fit_max_points: 300\n"
+                   "  grid_resolution: 32\n  min_points: 100\n")
+    try:
+        main(["instances", str(run), "--data", str(tiny_city), "--config", str(cfg)])
+    except SystemExit as err:
+        assert err.code in (0, None)
+    done = json.loads((run / "instances" / "instances.json").read_text())
+    truth = {g["instance_id"]: g for g in
+             json.loads((tiny_city / "ground_truth" / "instances.json").read_text())}
+    ids = [c["instance_id"] for c in done["cars"]]
+    assert ids, "the tiny city should have at least one car seen with >= 100 points"
+    assert set(ids) <= set(truth)
+    for c in done["cars"]:
+        assert c["num_points"] >= 100
+        assert (run / "instances" / c["mesh"]).is_file()
+        # The box found from the labels is where the true car is.
+        true_centre = truth[c["instance_id"]]["center_m"]
+        assert np.linalg.norm(np.subtract(c["center_m"], true_centre)) < 0.5
+    pan = read_panoptic_ply(run / "mesh" / "panoptic.ply")
+    cars = pan.face_instance > 0
+    assert set(np.unique(pan.face_instance[cars])) == set(ids)
+    assert np.all(pan.face_semantic[cars] == CAR_TRAIN_ID)
+    # The scene's own faces of the completed cars were replaced, the rest of the scene kept.
+    stuff = ~cars
+    # What goes is (about) the parked cars' faces; the road under them and the rest stay.
+    assert num_scene > stuff.sum() > num_scene - num_car - 0.02 * num_scene
+    for iid in ids:
+        t = truth[iid]
+        c, s = np.cos(t["yaw_rad"]), np.sin(t["yaw_rad"])
+        centroids = pan.vertices[pan.faces[stuff]].mean(axis=1) - t["center_m"]
+        local = centroids[:, :2] @ np.array([[c, -s], [s, c]])
+        inside = np.all(np.abs(local) < np.array(t["size_m"][:2]) / 2 - 0.1, axis=1)
+        inside &= np.abs(centroids[:, 2]) < t["size_m"][2] / 2 - 0.1
+        assert not np.any(inside), f"scene faces of car {iid} were not replaced"
