@@ -59,3 +59,14 @@ def test_ranges_outside_the_sensor_limits_are_not_returned():
     far = scan(lidar, lidar.directions(), np.eye(4), _wall_scene(85.0), MeshScene([]),
                np.random.default_rng(2))
     assert len(far.points) == 0
+
+
+def test_beams_reach_into_foliage():
+    lidar = LidarModel()
+    hedge = MeshScene([g.box((12.0, 0.0), -30.0, (4.0, 40.0, 60.0), semantic=70)])
+    res = scan(lidar, lidar.directions(), np.eye(4), hedge, MeshScene([]),
+               np.random.default_rng(3))
+    d = res.points / np.linalg.norm(res.points, axis=1, keepdims=True)
+    excess = np.linalg.norm(res.points, axis=1) - 10.0 / d[:, 0]
+    assert 0.15 < excess.mean() < 0.3  # ~0.25 m mean depth into the leaves
+    assert excess.max() < 0.6 + 0.1 and np.percentile(excess, 5) > -0.05

@@ -3,7 +3,8 @@
 64 beams in two blocks like the real sensor (upper block +2 deg to -8.33 deg at 1/3 deg, lower
 block -8.83 deg to -24.8 deg at about 1/2 deg), 2048 azimuth steps, 0.5-80 m. Ranges get ~2 cm of
 Gaussian noise, some returns drop out (more at long range, on dark surfaces and at grazing
-incidence) and remission follows the material's albedo and the incidence angle.
+incidence), beams reach a little into foliage, and remission follows the material's albedo and
+the incidence angle.
 """
 
 from __future__ import annotations
@@ -129,6 +130,10 @@ def scan(lidar: LidarModel, dirs_sensor: np.ndarray, pose: np.ndarray, static: M
         return np.where(use_mv, mv[key][idx], st[key][idx])
 
     sem, inst, cos = pick("semantic"), pick("instance"), pick("cos")
+    # Foliage is porous: beams reach into crowns and hedges before they return, so vegetation
+    # comes back as a fuzzy volume, not as the closed blob surface.
+    leafy = sem == 70
+    t[leafy] += np.minimum(rng.exponential(0.25, int(leafy.sum())), 0.6)
     albedo = ALBEDO_LUT[sem]
     # Car paint differs per car: spread its albedo by instance, reproducibly.
     is_car = (sem == 10) | (sem == 252)
