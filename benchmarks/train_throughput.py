@@ -4,6 +4,8 @@
     .venv/bin/python benchmarks/train_throughput.py --configs paper \
         --set loss.eikonal_points_per_iter=14000
 
+CPU s/iteration is the process's CPU time (time.process_time), which other jobs on a shared
+machine disturb far less than the wall time; compare ratios within one run.
 Each iteration is a full training step (sampling, forward, double backward for the eikonal and
 normal terms, Adam) on a synthetic replay memory of 200k surface points (a 100 m x 100 m ground
 with 40 boxes), so the figures are the model's cost and do not depend on a dataset.
@@ -64,9 +66,9 @@ def measure(cfg: Config, iterations: int, threads: int, device: str) -> dict:
     pool = Pool(mem, {k: v[:50_000] for k, v in mem.items()})
     sampler = Sampler(cfg.sampling, norm)
     lo, hi = norm.unit_box(np.array([-50, -50, 0]), np.array([50, 50, 3]))
-    times, points = [], 0
+    times, cpu_times, points = [], [], 0
     for i in range(iterations + 1):  # the first iteration warms up and is not counted
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         b = sampler.sample(pool, lo, hi, rng)
         t = [torch.from_numpy(x).to(dev) for x in (b.surf_xyz, b.surf_normal, b.surf_label,
                                                      b.off_xyz)]
@@ -76,9 +78,11 @@ def measure(cfg: Config, iterations: int, threads: int, device: str) -> dict:
         opt.step()
         if i:
             times.append(time.perf_counter() - t0)
+            cpu_times.append(time.process_time() - c0)
             points += len(b.surf_xyz) + len(b.off_xyz)
     s_per_iter = float(np.median(times))
     return {"points_per_iter": points // iterations, "s_per_iter": s_per_iter,
+            "cpu_s_per_iter": float(np.median(cpu_times)),
             "points_per_s": points / float(np.sum(times)), "model_bytes": model_bytes(model)}
 
 
@@ -90,14 +94,15 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--device", default="cpu")
     a = ap.parse_args()
-    print("| config | overrides | points/iter | s/iteration | points/s | model bytes |")
-    print("|---|---|---|---|---|---|")
+    print("| config | overrides | threads | points/iter | s/iteration (wall) | CPU s/iteration "
+          "| points/s (wall) | model bytes |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in a.configs:
         cfg = override(load_config(name), a.set)
         r = measure(cfg, a.iterations, a.threads, a.device)
-        print(f"| {name} | {' '.join(a.set) or '-'} | {r['points_per_iter']:,} | "
-              f"{r['s_per_iter']:.3f} | {r['points_per_s']:,.0f} | {r['model_bytes']:,} |",
-              flush=True)
+        print(f"| {name} | {' '.join(a.set) or '-'} | {a.threads} | {r['points_per_iter']:,} | "
+              f"{r['s_per_iter']:.3f} | {r['cpu_s_per_iter']:.3f} | {r['points_per_s']:,.0f} | "
+              f"{r['model_bytes']:,} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -148,3 +148,16 @@ def write_street(root: Path, num_scans: int = 6, beams: int = 16, azimuths: int 
     write_calib(seq, np.eye(4))
     write_times(seq, np.arange(num_scans) * 0.1)
     return root
+
+
+def test_keyframe_voxel_downsampling_keeps_one_return_per_voxel():
+    from panomap.scene.replay import voxel_hash
+
+    ds = StreetDataset(num_scans=1)
+    norm = bounds_from_poses(ds.poses, 80.0)
+    full = prepare_keyframe(ds[0], 0, DataConfig(min_range_m=0.5), SamplingConfig(), norm)
+    thin = prepare_keyframe(ds[0], 0, DataConfig(min_range_m=0.5),
+                            SamplingConfig(keyframe_voxel_size_m=0.5), norm)
+    assert len(thin.xyz) < len(full.xyz) / 2
+    sensor = thin.xyz - thin.sensor_m  # identity rotation: sensor frame = world - position
+    assert len(np.unique(voxel_hash(sensor, 0.5))) == len(thin.xyz)

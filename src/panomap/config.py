@@ -74,6 +74,9 @@ class SamplingConfig(Section):
         gt=0.0,
         description="sigma_h in world METRES: near-surface offsets h ~ N(0, sigma_h) per axis.",
     )
+    keyframe_voxel_size_m: float | None = Field(
+        None, gt=0.0, description="Keep one return per voxel of a keyframe; None = all returns."
+    )
     normal_knn: int = Field(16, ge=3, description="Neighbours for per-scan Open3D normals.")
     normal_radius_m: float = Field(1.0, gt=0.0, description="Max radius for normals.")
     replay_voxel_size_m: float = Field(0.2, gt=0.0)

@@ -25,6 +25,7 @@ sampling:
   off_surface_local: 0.35
   off_surface_near: 0.10
   near_surface_sigma_m: 0.1
+  keyframe_voxel_size_m: 0.1    # one return per 10 cm voxel per keyframe (paper: all returns)
   replay_voxel_size_m: 0.2
   replay_points_per_voxel: 2
   replay_max_points: 1000000
@@ -37,8 +38,8 @@ loss:
   off_surface_alpha_per_m: 50.0
   semantic_weight: 0.1
 train:
-  iterations_per_keyframe: 10
-  final_iterations: 300
+  iterations_per_keyframe: 8
+  final_iterations: 240
   learning_rate: 1.0e-3
   checkpoint_every_keyframes: 10
   device: auto

@@ -20,6 +20,7 @@ from panomap.errors import DataError
 from panomap.io.base import Dataset, Scan
 from panomap.io.labels import is_dynamic_or_outlier, to_train_ids
 from panomap.scene.normalize import Normalizer
+from panomap.scene.replay import voxel_hash
 
 
 @dataclass
@@ -47,6 +48,15 @@ class Keyframe:
 def keyframe_indices(num_scans: int, every: int, max_scans: int | None = None) -> list[int]:
     n = num_scans if max_scans is None else min(num_scans, max_scans)
     return list(range(0, n, every))
+
+
+def first_per_voxel(points: np.ndarray, voxel_size_m: float) -> np.ndarray:
+    """A mask keeping one point per voxel: near-range returns are far denser than the replay
+    memory and the normals need, and every point costs time in normals and k-d trees."""
+    _, first = np.unique(voxel_hash(points, voxel_size_m), return_index=True)
+    mask = np.zeros(len(points), bool)
+    mask[first] = True
+    return mask
 
 
 def estimate_normals(points_sensor: np.ndarray, knn: int, radius_m: float) -> np.ndarray:
@@ -81,6 +91,8 @@ def prepare_keyframe(
         removed = int((keep & dyn).sum())
         keep &= ~dyn
     scan = scan.select(keep)
+    if sampling.keyframe_voxel_size_m is not None:
+        scan = scan.select(first_per_voxel(scan.points, sampling.keyframe_voxel_size_m))
     normals_s = estimate_normals(scan.points, sampling.normal_knn, sampling.normal_radius_m)
     xyz = scan.points_world()
     inside = norm.inside(xyz)
