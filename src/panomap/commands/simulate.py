@@ -31,7 +31,7 @@ def register(app: typer.Typer) -> None:
         chosen = get_preset(preset, scans)  # a bad name or count fails before any work
         out = out or Path(f"sim-{chosen.name}")
         t0 = time.perf_counter()
-        simulate(chosen, seed, out, progress=chosen.num_scans > 20)
+        simulate(chosen, seed, out, progress=chosen.name != "tiny" or chosen.num_scans > 20)
         elapsed = time.perf_counter() - t0
         png = None
         if preview:

@@ -35,14 +35,14 @@ def _remove_extra_scans(seq_dir: Path, num_scans: int) -> None:
                 f.unlink()
 
 
-def plan(preset: Preset, seed: int):
+def plan(preset: Preset, seed: int, progress: bool = False):
     """Everything but the scans: layout, ego poses and movers (cheap, deterministic)."""
     from panomap.sim.layout import build_layout
     from panomap.sim.movers import spawn_cars, spawn_pedestrians
     from panomap.sim.trajectory import ego_arc_lengths, ego_route, vehicle_poses
 
     rng = _streams(seed)
-    layout = build_layout(preset, rng["layout"])
+    layout = build_layout(preset, rng["layout"], progress=progress)
     route, start = ego_route(layout.net, preset.num_scans * 1.0 + 40.0, rng["ego"])
     s = ego_arc_lengths(route, start, preset.num_scans, rng["ego"])
     if s[-1] > route.length:
@@ -80,7 +80,7 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise DataError(f"{out}: exists and is not a folder, so the city cannot be written there.")
-    layout, poses, cars, people = plan(preset, seed)  # fails before anything is written
+    layout, poses, cars, people = plan(preset, seed, progress)  # fails before writing anything
     seq_dir = out / "sequences" / "00"
     gt_dir = out / "ground_truth"
     seq_dir.mkdir(parents=True, exist_ok=True)
@@ -95,7 +95,12 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
     stats = run_scans(city, lidar, poses, cars, people, seq_dir, gt_dir / CHECKPOINT_NAME,
                       seed=seed, tag=f"{preset.name}:{seed}:{len(poses)}", progress=progress,
                       checkpoint_every=checkpoint_every)
-    gt.write_mesh_ply(gt_dir / "mesh.ply", (m for _, m in city.iter_tiles()))
+    tiles = (m for _, m in city.iter_tiles())
+    if progress:
+        from tqdm import tqdm
+
+        tiles = tqdm(tiles, total=city.num_tiles**2, desc="ground-truth mesh", unit="tile")
+    gt.write_mesh_ply(gt_dir / "mesh.ply", tiles)
     gt.write_instances(gt_dir, layout.parked)
     meta = {"preset": preset.name, "seed": int(seed), "num_scans": len(poses),
             "half_size_m": preset.half_size_m, "num_parked_cars": len(layout.parked),

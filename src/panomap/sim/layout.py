@@ -87,12 +87,17 @@ def _sides(x0: float, x1: float, y0: float, y1: float, faces: list[bool]) -> lis
     return [s for s, f in zip(cand, faces, strict=True) if f]
 
 
-def build_layout(preset: Preset, rng: np.random.Generator) -> Layout:
+def build_layout(preset: Preset, rng: np.random.Generator, progress: bool = False) -> Layout:
     net = RoadNetwork.generate(preset.half_size_m, preset.block_pitch_m, preset.road_phase,
                                preset.pitch_jitter_m, rng)
     lay = Layout(net, preset.tile_m)
     car_counter = [0]
-    for x0, x1, y0, y1, faces in _blocks(net):
+    blocks = _blocks(net)
+    if progress:
+        from tqdm import tqdm
+
+        blocks = tqdm(blocks, desc="city blocks", unit="block")
+    for x0, x1, y0, y1, faces in blocks:
         taken: list[np.ndarray] = []  # footprints (x0, y0, x1, y1) already used in this block
         sides = _sides(x0, x1, y0, y1, faces)
         for side in sides:
