@@ -24,9 +24,12 @@ def _ground(net: RoadNetwork, p: np.ndarray) -> float:
     return float(net.surface_height(p[0], p[1]))
 
 
-def building(net: RoadNetwork, rect: np.ndarray, height: float, t: np.ndarray, n: np.ndarray,
+def building(net: RoadNetwork, rect: np.ndarray, height: float, n: np.ndarray,
              rng: np.random.Generator) -> list[LabelledMesh]:
-    """A box or an L of two boxes filling ``rect``, sunk a little so no gap shows at its foot."""
+    """A box or an L of two boxes filling ``rect``, sunk a little so no gap shows at its foot.
+
+    ``n`` points from the street into the block: the full-width wing of an L faces the street.
+    """
     x0, y0, x1, y1 = rect
     corners = np.array([[x0, y0], [x1, y0], [x0, y1], [x1, y1]])
     z0 = min(_ground(net, c) for c in corners) - 0.5

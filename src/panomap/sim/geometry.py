@@ -55,9 +55,9 @@ def rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-_BOX_V = np.array([[x, y, z] for z in (0, 1) for y in (-0.5, 0.5) for x in (-0.5, 0.5)], float)
+UNIT_BOX_V = np.array([[x, y, z] for z in (0, 1) for y in (-0.5, 0.5) for x in (-0.5, 0.5)], float)
 # Outward-facing triangles of the unit box (corners indexed x + 2y + 4z).
-_BOX_F = np.array([
+UNIT_BOX_F = np.array([
     [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
     [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
 ], np.int32)
@@ -66,9 +66,9 @@ _BOX_F = np.array([
 def box(center_xy: tuple[float, float], z0: float, size: tuple[float, float, float],
         semantic: int, yaw: float = 0.0, instance: int = 0) -> LabelledMesh:
     """A box standing on height ``z0``, ``size`` = (along x, along y, height) before ``yaw``."""
-    v = _BOX_V * np.asarray(size, float)
+    v = UNIT_BOX_V * np.asarray(size, float)
     v = v @ rot_z(yaw).T + np.array([center_xy[0], center_xy[1], z0])
-    return labelled(v, _BOX_F, semantic, instance)
+    return labelled(v, UNIT_BOX_F, semantic, instance)
 
 
 @lru_cache(maxsize=8)

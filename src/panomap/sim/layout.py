@@ -136,7 +136,7 @@ def _lots(lay: Layout, side: Side, preset: Preset, rng: np.random.Generator,
             taken.append(rect)
             tall = rng.random() < 0.2
             height = rng.uniform(12.0, 30.0) if tall else rng.uniform(4.0, 12.0)
-            for part in furniture.building(net, rect, height, side.t, side.n, rng):
+            for part in furniture.building(net, rect, height, side.n, rng):
                 lay.add(0.5 * (rect[:2] + rect[2:]), part)
         elif _free(rect, taken):
             taken.append(rect)

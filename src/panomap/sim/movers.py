@@ -70,10 +70,10 @@ def _person(pos: np.ndarray, z0: float, yaw: float, h: float, swing: float, iid:
     leg = 0.47 * h
     parts = []
     for side, sign in ((-0.1, 1.0), (0.1, -1.0)):
-        v = g._BOX_V * np.array([0.14, 0.14, leg]) - np.array([0.0, 0.0, leg])
+        v = g.UNIT_BOX_V * np.array([0.14, 0.14, leg]) - np.array([0.0, 0.0, leg])
         c, s = np.cos(sign * swing), np.sin(sign * swing)
         v = v @ np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]).T + np.array([0.0, side, leg])
-        parts.append(g.labelled(v, g._BOX_F, MOVING_PERSON, iid))
+        parts.append(g.labelled(v, g.UNIT_BOX_F, MOVING_PERSON, iid))
     parts.append(g.box((0.0, 0.0), leg, (0.25, 0.42, 0.33 * h), MOVING_PERSON, instance=iid))
     parts.append(g.box((0.0, 0.0), leg + 0.34 * h, (0.2, 0.18, 0.14 * h), MOVING_PERSON,
                        instance=iid))
