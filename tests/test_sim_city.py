@@ -71,3 +71,17 @@ def test_layout_has_every_static_class_and_unique_parked_ids():
     from panomap.sim.cars import HELDOUT_SEED_BASE
 
     assert all(c.car_seed >= HELDOUT_SEED_BASE for c in layout.parked)
+
+
+def test_primitives_are_closed_and_face_outwards():
+    import trimesh
+
+    from panomap.sim import geometry as g
+
+    parts = [g.box((1.0, 2.0), 0.5, (2.0, 3.0, 4.0), 50, yaw=0.3),
+             g.cylinder((0.0, 0.0, 0.0), 1.0, 2.0, 71),
+             g.blob((0.0, 0.0, 0.0), (1.0, 1.2, 0.8), 70, np.random.default_rng(0))]
+    for m in parts:
+        t = trimesh.Trimesh(m.vertices, m.faces, process=False)
+        assert t.is_watertight and t.is_winding_consistent and t.volume > 0
+    assert abs(trimesh.Trimesh(parts[0].vertices, parts[0].faces).volume - 24.0) < 1e-9
