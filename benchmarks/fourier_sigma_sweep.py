@@ -4,8 +4,9 @@
         --config cpu --max-scans 45 --out /tmp/sweep
 
 SIM_OUT is a `panomap simulate` folder. Each row is one `panomap map` run scored with
-benchmarks/scene_quality.py (median |sdf| at ground-truth points, semantic accuracy, and the
-SDF 1 m above the ground, which catches a field that collapses to zero near the data).
+benchmarks/scene_quality.py (median |sdf| at ground-truth points, semantic accuracy, both also
+over the ground truth the partial run observed, and the SDF 1 m above the ground, which catches
+a field that collapses to zero near the data).
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("/tmp/panomap_sigma_sweep"))
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
-    print("| sigma | map s | median abs sdf m | semantic acc | sdf 1 m above ground m |")
+    print("| sigma | map s | median abs sdf m (all GT / observed GT) "
+          "| semantic acc (all / observed)"
+          " | sdf 1 m above ground m |")
     print("|---|---|---|---|---|")
     for sigma in a.sigmas:
         cfg = load_config(a.config)
@@ -47,8 +50,9 @@ def main() -> None:
                        check=True, capture_output=True)
         s = score(run, a.sim_out)
         (run / "quality.yaml").write_text(yaml.safe_dump(s))
-        print(f"| {sigma:g} | {time.perf_counter() - t0:.0f} | {s['median_abs_sdf_m']:.3f} | "
-              f"{s['semantic_accuracy']:.3f} | {s['median_sdf_1m_above_ground_m']:.2f} |",
+        print(f"| {sigma:g} | {time.perf_counter() - t0:.0f} | {s['median_abs_sdf_m']:.3f} / "
+              f"{s['observed_median_abs_sdf_m']:.3f} | {s['semantic_accuracy']:.3f} / "
+              f"{s['observed_semantic_accuracy']:.3f} | {s['median_sdf_1m_above_ground_m']:.2f} |",
               flush=True)
 
 

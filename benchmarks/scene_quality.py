@@ -40,6 +40,11 @@ def score(run: Path, sim_out: Path, max_points: int = 200_000) -> dict:
     # 1 m above road/sidewalk/parking the SDF should be about +1 m (free space).
     ground = np.isin(ids, (9, 10, 11))
     above = m.sdf(xyz[ground] + np.array([0.0, 0.0, 1.0]))
+    # Ground truth the run observed (within 0.3 m of its replay memory): for partial runs.
+    from scipy.spatial import cKDTree
+
+    seen = cKDTree(m.map_points()[0]).query(xyz, distance_upper_bound=0.3)[0] < np.inf
+    seen_lab = seen[labelled]
     per_class = {int(c): float((pred[ids[labelled] == c] == c).mean())
                  for c in np.unique(ids[labelled])}
     return {
@@ -50,6 +55,9 @@ def score(run: Path, sim_out: Path, max_points: int = 200_000) -> dict:
         "per_class_accuracy": per_class,
         "median_sdf_1m_above_ground_m": float(np.median(above)),
         "frac_positive_1m_above_ground": float((above > 0).mean()),
+        "observed_fraction": float(seen.mean()),
+        "observed_median_abs_sdf_m": float(np.median(sdf[seen])),
+        "observed_semantic_accuracy": float((pred[seen_lab] == ids[labelled][seen_lab]).mean()),
         "model_bytes": m.model_bytes,
     }
 
