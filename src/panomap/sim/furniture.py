@@ -62,6 +62,35 @@ def building(net: RoadNetwork, rect: np.ndarray, height: float, n: np.ndarray,
             c = (r[0] + s[0] / 2 + rng.uniform(0, size[0] - s[0]),
                  r[1] + s[1] / 2 + rng.uniform(0, size[1] - s[1]))
             out.append(g.box(c, z0 + size[2], s, BUILDING))
+    out += _balconies(net, parts[0][0], z0 + 0.5, parts[0][1], n, rng)
+    return out
+
+
+def _balconies(net: RoadNetwork, r: np.ndarray, ground: float, top: float, n: np.ndarray,
+               rng: np.random.Generator) -> list[LabelledMesh]:
+    """Rows of balconies on the street facade of half the buildings with two or more floors,
+    so that facades are not perfect planes."""
+    floors = int((top - ground) // 3.0)
+    if floors < 2 or rng.random() < 0.5:
+        return []
+    ax = 1 if abs(n[1]) > 0 else 0  # the axis from the street into the block
+    other = 1 - ax
+    face = r[ax] if n[ax] > 0 else r[ax + 2]
+    offset = net.offset_y(face) if ax == 1 else net.offset_x(face)
+    depth = min(1.2, abs(float(offset)) - WALK_OUTER - 0.3)  # stay off the sidewalk
+    if depth < 0.5:
+        return []
+    width = r[other + 2] - r[other]
+    count = max(1, int(width // 4.5))
+    out = []
+    for f in range(1, floors):
+        for b in range(count):
+            c = np.zeros(2)
+            c[other] = r[other] + (b + 0.5) * width / count
+            c[ax] = face - np.sign(n[ax]) * depth / 2
+            size = [0.0, 0.0, 1.0]
+            size[other], size[ax] = min(2.4, 0.8 * width / count), depth
+            out.append(g.box((c[0], c[1]), ground + 3.0 * f - 0.1, tuple(size), BUILDING))
     return out
 
 

@@ -142,7 +142,7 @@ def _lots(lay: Layout, side: Side, preset: Preset, rng: np.random.Generator,
             taken.append(rect)
             furniture.front_boundary(lay, net, side, s, width, rng)
         gap = rng.uniform(0.5, 4.0)
-        if gap > 1.5 and rng.random() < 0.5:
+        if gap > 1.0:  # a fence or hedge closes the gap between two lots
             furniture.front_boundary(lay, net, side, s + width,
                                      min(gap, side.length - s - width), rng)
         s += width + gap
