@@ -35,7 +35,7 @@ PRESETS: dict[str, Preset] = {
                    parked_fill=0.7, parked_side_prob=1.0, num_moving_cars=2, num_pedestrians=3),
     "small": Preset("small", half_size_m=55.0, block_pitch_m=50.0, road_phase=0.5,
                     pitch_jitter_m=3.0, num_scans=100, ground_cell_m=0.5, tile_m=128.0,
-                    parked_fill=0.4, parked_side_prob=0.7, num_moving_cars=5,
+                    parked_fill=0.3, parked_side_prob=0.7, num_moving_cars=5,
                     num_pedestrians=8),
     "city": Preset("city", half_size_m=500.0, block_pitch_m=70.0, road_phase=0.0,
                    pitch_jitter_m=12.0, num_scans=3000, ground_cell_m=1.0, tile_m=64.0,
