@@ -171,7 +171,7 @@ class InstanceConfig(Section):
     fit_iterations: int = Field(100, ge=0, description="Adam steps on z per heading.")
     fit_learning_rate: float = Field(5e-3, gt=0.0)
     fit_max_points: int = Field(1500, ge=10, description="Observed points used per car.")
-    free_space: bool = Field(True, description="Add free-space samples along sensor rays.")
+    free_space: bool = Field(False, description="Free-space samples on sensor rays (BENCHMARKS).")
     free_space_weight: float = Field(1.0, ge=0.0)
     grid_resolution: int = Field(64, ge=8, description="Marching-cubes cells per unit cube.")
     min_length_m: float = Field(3.8, gt=0.0, description="Sparse cars' boxes grow to this.")

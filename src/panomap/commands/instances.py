@@ -145,7 +145,7 @@ def eval_instances(
     methods: Annotated[str, typer.Option(help="Comma list: prior,poisson,bpa,siren,scene.")] =
     "prior,poisson,bpa,siren,scene",
     num_points: Annotated[int, typer.Option(min=100, help="Points sampled per mesh.")] = 20_000,
-    siren_steps: Annotated[int, typer.Option(min=1)] = 800,
+    siren_steps: Annotated[int, typer.Option(min=1)] = 500,
     threads: Annotated[int | None, typer.Option(min=1, help="torch CPU threads.")] = None,
 ) -> None:
     """CD (both) and F@0.05/0.1 m of every method against the true car meshes."""

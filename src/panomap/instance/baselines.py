@@ -90,10 +90,10 @@ class Siren(nn.Module):
 
 @dataclass(frozen=True)
 class SirenSettings:
-    steps: int = 800
-    batch: int = 2048
+    steps: int = 500
+    batch: int = 1024
     lr: float = 1e-4
-    hidden: int = 128
+    hidden: int = 64
     layers: int = 3
     resolution: int = 64
     seed: int = 0
@@ -130,6 +130,9 @@ def siren_mesh(points, origins, box: CarBox, cfg: SirenSettings = SirenSettings(
         opt.step()
     model.eval()
     mesh = latent_mesh_from_fn(lambda p: model(p), cfg.resolution)
-    if mesh is not None:
-        mesh.vertices = box.from_unit(mesh.vertices)
-    return mesh
+    if mesh is None:
+        return None
+    mesh.vertices = box.from_unit(mesh.vertices)
+    # Like Poisson's, the surface is cropped to the box: what lies outside is not the car.
+    inside = box.contains(mesh.triangles_center, 0.3)
+    return mesh.submesh([np.flatnonzero(inside)], append=True) if inside.any() else None

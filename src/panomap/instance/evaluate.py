@@ -27,7 +27,7 @@ METHODS = ("prior", "poisson", "bpa", "siren", "scene")
 class EvalSettings:
     methods: tuple[str, ...] = METHODS
     num_points: int = 20_000
-    siren_steps: int = 800
+    siren_steps: int = 500
     thresholds_m: tuple[float, float] = (0.05, 0.1)
 
 

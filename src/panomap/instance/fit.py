@@ -1,11 +1,12 @@
 """Completing a partially seen car with the prior: a MAP fit of its latent code (eq. 10).
 
 The car's points go into its box frame and the unit cube, where they are SDF = 0 samples. Beyond
-the paper, points on the sensor rays in front of each hit are free space and must have SDF >= 0
-(a hinge), which keeps the completed car from bulging towards the sensor. The fit starts from the
-training code that explains the points best, runs Adam on z with the decoder frozen, and is done
-for both headings of the box; the heading with the lower loss wins (the 180-degree ambiguity).
-The winner is meshed by marching cubes on the unit cube and mapped back to the world.
+the paper, and optional (off by default: it did not measurably help, see BENCHMARKS.md), points
+on the sensor rays in front of each hit are free space and must have SDF >= 0 (a hinge).
+The fit starts from the training code that explains the points best, runs Adam on z with the
+decoder frozen, and is done for both headings of the box; the heading with the lower loss wins
+(the 180-degree ambiguity). The winner is meshed by marching cubes on the unit cube and mapped
+back to the world.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ class FitSettings:
     iterations: int = 200
     learning_rate: float = 5e-3
     max_points: int = 3000  # observed points used per car (random subset)
-    free_space: bool = True
+    free_space: bool = False
     free_per_point: int = 1
     free_range_m: tuple[float, float] = (0.1, 1.5)  # distances before the hit along the ray
     free_weight: float = 1.0
