@@ -67,3 +67,16 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
         inside = np.all(np.abs(local) < np.array(t["size_m"][:2]) / 2 - 0.1, axis=1)
         inside &= np.abs(centroids[:, 2]) < t["size_m"][2] / 2 - 0.1
         assert not np.any(inside), f"scene faces of car {iid} were not replaced"
+    # eval-instances scores the completions (and the fast baselines) against the true meshes.
+    try:
+        main(["eval-instances", str(run), "--gt", str(tiny_city / "ground_truth"),
+              "--methods", "prior,poisson,bpa,scene", "--num-points", "3000"])
+    except SystemExit as err:
+        assert err.code in (0, None)
+    report = json.loads((run / "instances" / "eval.json").read_text())
+    assert [c["instance_id"] for c in report["cars"]] == ids
+    prior_cd = report["mean_own"]["prior"]["chamfer_l1_m"]
+    assert 0.0 < prior_cd < 0.5
+    for c in report["cars"]:
+        m = c["methods"]["prior"]
+        assert 0.0 <= m["f_0.05"] <= m["f_0.1"] <= 1.0
