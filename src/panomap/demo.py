@@ -117,6 +117,10 @@ def run_demo(out: Path | None = None, preset: str = "small", seed: int = 0,
     (run_dir / "demo.json").write_text(json.dumps(summary, indent=2, default=float))
     _stage(con, "result")
     print_results(results, f"panomap vs TSDF on the '{preset}' city")
+    near = (ours.get("semantic_nearest_map_point") or {}).get("miou")
+    if near is not None:
+        con.print(f"panomap mIoU by the nearest labelled map point (the paper's colouring rule) "
+                  f"instead of the semantic head: {100 * near:.2f} %")
     con.print(f"map memory: TSDF / panomap = {ratio:.0f}x; total {summary['total_s']:.0f} s; "
               f"results in {run_dir}")
     return summary

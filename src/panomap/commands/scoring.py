@@ -26,6 +26,22 @@ def panomap_memory(run_dir: Path, scene) -> dict:
     }
 
 
+def nearest_map_point_miou(scene, gt_xyz, gt_ids, eval_cfg) -> dict:
+    """A diagnostic next to the head's mIoU: the paper's colouring rule (label of the nearest
+    labelled map point) at the same GT points; it needs the replay points, not just the model."""
+    from panomap.eval.evaluate import label_subset
+    from panomap.eval.semantic import miou
+    from panomap.mesh.colour import nearest_labels
+
+    xyz, ids = scene.map_points()
+    idx = label_subset(gt_ids, eval_cfg)
+    if len(idx) == 0 or len(xyz) == 0:
+        return {"miou": None}
+    out = miou(gt_ids[idx], nearest_labels(gt_xyz[idx], xyz, ids))
+    out["label_source"] = "nearest labelled map point (replay memory)"
+    return out
+
+
 def evaluate_run(run_dir: Path, gt: Path, eval_cfg) -> dict:
     """Score RUN/mesh/scene.ply and the run's semantic head; writes RUN/metrics.json."""
     from panomap.errors import DataError
@@ -45,6 +61,7 @@ def evaluate_run(run_dir: Path, gt: Path, eval_cfg) -> dict:
     out = evaluate_map(mesh["vertices"], mesh["faces"], gt_xyz, gt_ids, scene.semantics,
                        eval_cfg, panomap_memory(run_dir, scene),
                        "semantic head at the GT points")
+    out["semantic_nearest_map_point"] = nearest_map_point_miou(scene, gt_xyz, gt_ids, eval_cfg)
     out["method"] = "panomap"
     out["eval_seconds"] = time.perf_counter() - t0
     write_json(Path(run_dir) / "metrics.json", out)
@@ -73,6 +90,10 @@ def eval_cmd(
         cfg = cfg.model_copy(update={"threshold_m": threshold_m})
     out = evaluate_run(run_dir, gt, cfg)
     print_results({"panomap": out}, f"eval {run_dir}")
+    near = out["semantic_nearest_map_point"].get("miou")
+    if near is not None:
+        Console().print(f"mIoU by the nearest labelled map point instead of the head: "
+                        f"{100 * near:.2f} %")
     Console().print(f"wrote {Path(run_dir) / 'metrics.json'}")
 
 

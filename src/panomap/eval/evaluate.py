@@ -25,6 +25,12 @@ def _subset(n: int, limit: int | None, seed: int) -> np.ndarray:
     return np.sort(np.random.default_rng(seed).choice(n, size=limit, replace=False))
 
 
+def label_subset(gt_ids: np.ndarray, cfg: EvalConfig) -> np.ndarray:
+    """Indices of the labelled GT points scored for mIoU (a seeded subset when there are many)."""
+    labelled = np.flatnonzero(gt_ids != 0)
+    return labelled[_subset(len(labelled), cfg.miou_max_points, cfg.seed)]
+
+
 def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
                  gt_ids: np.ndarray, label_fn: LabelFn, cfg: EvalConfig,
                  memory: dict, label_source: str) -> dict:
@@ -38,8 +44,7 @@ def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
         out["prbonn"] = prbonn_protocol(
             vertices, faces, gt_xyz, cfg.prbonn_thresholds_m, cfg.prbonn_down_sample_m,
             cfg.prbonn_truncation_m, cfg.prbonn_truncation_m, n, cfg.seed)
-    labelled = np.flatnonzero(gt_ids != 0)
-    idx = labelled[_subset(len(labelled), cfg.miou_max_points, cfg.seed)]
+    idx = label_subset(gt_ids, cfg)
     sem = miou(gt_ids[idx], label_fn(gt_xyz[idx])) if len(idx) else {"miou": None}
     sem["label_source"] = label_source
     out["semantic"] = sem
