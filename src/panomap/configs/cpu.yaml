@@ -18,7 +18,7 @@ model:
 sampling:
   keyframe_every: 3
   surface_points_per_iter: 4096
-  instance_points_per_iter: 256
+  instance_points_per_iter: 512
   off_surface_points_per_iter: 4096
   replay_old_fraction: 0.75
   off_surface_global: 0.55
