@@ -161,3 +161,10 @@ def test_keyframe_voxel_downsampling_keeps_one_return_per_voxel():
     assert len(thin.xyz) < len(full.xyz) / 2
     sensor = thin.xyz - thin.sensor_m  # identity rotation: sensor frame = world - position
     assert len(np.unique(voxel_hash(sensor, 0.5))) == len(thin.xyz)
+
+
+def test_unlabelled_scans_train_geometry_only():
+    ds = StreetDataset(num_scans=1, labelled=False)
+    norm = bounds_from_poses(ds.poses, 80.0)
+    kf = prepare_keyframe(ds[0], 0, DataConfig(min_range_m=0.5), SamplingConfig(), norm)
+    assert len(kf.xyz) > 1000 and np.all(kf.label == 0) and not kf.near_instance.any()
