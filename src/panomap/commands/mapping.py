@@ -33,8 +33,11 @@ def map_command(
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
 ) -> None:
-    """Map DATA: every keyframe trains the SDF + semantic model; the run folder gets
-    config.yaml, checkpoint.pt (resumable) and scene_model.pt (for `SceneMap.load`)."""
+    """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
+
+    The run folder gets config.yaml, checkpoint.pt (resumable with --resume) and scene_model.pt
+    (for panomap.scene.SceneMap.load).
+    """
     from panomap.config import load_config
     from panomap.device import pick_device
     from panomap.errors import ConfigError
