@@ -6,6 +6,7 @@ Adding a format means adding one module in ``panomap.io`` with a class that foll
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar, Protocol, runtime_checkable
@@ -71,3 +72,37 @@ class Dataset(Protocol):
     def num_labelled(self) -> int:
         """How many scans carry labels, without reading them."""
         ...
+
+
+class ScanFiles:
+    """Plumbing shared by the file-backed datasets: one scan file per index, poses read up front.
+
+    Subclasses set ``scan_paths``, ``_poses`` and ``_root`` and implement ``__getitem__``.
+    """
+
+    scan_paths: list[Path]
+    _poses: np.ndarray
+    _root: Path
+
+    def __len__(self) -> int:
+        return len(self.scan_paths)
+
+    def __getitem__(self, index: int) -> Scan:
+        raise NotImplementedError
+
+    def _checked_index(self, index: int) -> int:
+        """``index`` as a non-negative position; negative indices count from the end."""
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"scan {index} out of range for {len(self)} scans")
+        return index % len(self)
+
+    def __iter__(self) -> Iterator[Scan]:
+        return (self[i] for i in range(len(self)))
+
+    @property
+    def poses(self) -> np.ndarray:
+        return self._poses
+
+    @property
+    def root(self) -> Path:
+        return self._root

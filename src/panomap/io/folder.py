@@ -20,7 +20,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io import checks
-from panomap.io.base import Scan
+from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
     detect_pose_format,
     read_kitti_poses,
@@ -94,7 +94,7 @@ def read_scan_file(path: Path):
     return points, remission, semantic, instance
 
 
-class FolderDataset:
+class FolderDataset(ScanFiles):
     """A folder of scans and a KITTI or TUM poses file, read lazily."""
 
     name: ClassVar[str] = "folder"
@@ -147,30 +147,14 @@ class FolderDataset:
                 return self._root / name
         raise DataError(f"{self._root}: has no poses file (looked for {', '.join(POSE_FILES)}).")
 
-    def __len__(self) -> int:
-        return len(self.scan_paths)
-
     def __getitem__(self, index: int) -> Scan:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"scan {index} out of range for {len(self)} scans")
-        index = index % len(self)
+        index = self._checked_index(index)
         path = self.scan_paths[index]
         points, remission, semantic, instance = read_scan_file(path)
         label_path = self.label_paths[index]
         if label_path is not None:  # a .label file wins over PLY properties
             semantic, instance = checks.read_label(label_path, path, len(points))
         return Scan(index, points, remission, self._poses[index].copy(), semantic, instance, path)
-
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
-
-    @property
-    def poses(self) -> np.ndarray:
-        return self._poses
-
-    @property
-    def root(self) -> Path:
-        return self._root
 
     def num_labelled(self) -> int:
         """Scans with a .label file, plus PLY scans whose header declares a semantic property."""

@@ -14,7 +14,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io import checks
-from panomap.io.base import Scan
+from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
     atomic_write_text,
     camera_from_lidar_poses,
@@ -55,7 +55,7 @@ def looks_like_semantic_kitti(path: Path) -> bool:
     )
 
 
-class SemanticKittiSequence:
+class SemanticKittiSequence(ScanFiles):
     """One SemanticKITTI sequence, read lazily: ``len()``, and ``seq[i]`` gives a :class:`Scan`."""
 
     name: ClassVar[str] = "semantic_kitti"
@@ -112,13 +112,8 @@ class SemanticKittiSequence:
             raise DataError(f"{path}: holds {len(times)} times for {len(self.scan_paths)} scans.")
         return times
 
-    def __len__(self) -> int:
-        return len(self.scan_paths)
-
     def __getitem__(self, index: int) -> Scan:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"scan {index} out of range for {len(self)} scans")
-        index = index % len(self)
+        index = self._checked_index(index)
         scan_path = self.scan_paths[index]
         points, remission = checks.read_bin(scan_path)
         semantic = instance = None
@@ -127,17 +122,6 @@ class SemanticKittiSequence:
             semantic, instance = checks.read_label(label_path, scan_path, len(points))
         return Scan(index, points, remission, self._poses[index].copy(), semantic, instance,
                     scan_path)
-
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
-
-    @property
-    def poses(self) -> np.ndarray:
-        return self._poses
-
-    @property
-    def root(self) -> Path:
-        return self._root
 
     def num_labelled(self) -> int:
         return sum(p is not None for p in self.label_paths)
