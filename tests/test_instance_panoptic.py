@@ -70,11 +70,12 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
     # eval-instances scores the completions (and the fast baselines) against the true meshes.
     try:
         main(["eval-instances", str(run), "--gt", str(tiny_city / "ground_truth"),
-              "--methods", "prior,poisson,bpa,scene", "--num-points", "3000"])
+              "--methods", "prior,poisson,bpa,scene", "--num-points", "3000", "--render"])
     except SystemExit as err:
         assert err.code in (0, None)
     report = json.loads((run / "instances" / "eval.json").read_text())
     assert [c["instance_id"] for c in report["cars"]] == ids
+    assert all((run / "instances" / "compare" / f"{i}.png").stat().st_size > 1000 for i in ids)
     prior_cd = report["mean_own"]["prior"]["chamfer_l1_m"]
     assert 0.0 < prior_cd < 0.5
     for c in report["cars"]:

@@ -146,6 +146,7 @@ def eval_instances(
     "prior,poisson,bpa,siren,scene",
     num_points: Annotated[int, typer.Option(min=100, help="Points sampled per mesh.")] = 20_000,
     siren_steps: Annotated[int, typer.Option(min=1)] = 500,
+    render: Annotated[bool, typer.Option(help="Write RUN/instances/compare/<id>.png.")] = False,
     threads: Annotated[int | None, typer.Option(min=1, help="torch CPU threads.")] = None,
 ) -> None:
     """CD (both) and F@0.05/0.1 m of every method against the true car meshes."""
@@ -156,7 +157,8 @@ def eval_instances(
     if threads:
         torch.set_num_threads(threads)
     chosen = [m.strip() for m in methods.split(",") if m.strip()]
-    settings = EvalSettings(methods=tuple(chosen), num_points=num_points, siren_steps=siren_steps)
+    settings = EvalSettings(methods=tuple(chosen), num_points=num_points, siren_steps=siren_steps,
+                            render=render)
     report = evaluate_run(run, gt, settings)
     table = Table(title=f"instance completion vs true car meshes ({report['num_cars']} cars)")
     for col in ("method", "CD sq m^2", "CD L1 m", "F@0.05", "F@0.1", "cars"):

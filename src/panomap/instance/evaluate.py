@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from panomap.errors import DataError
-from panomap.eval.metrics import reconstruction_metrics, sample_mesh_points
+from panomap.eval.metrics import load_mesh, reconstruction_metrics, sample_mesh_points
 from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisson_mesh, siren_mesh
 from panomap.instance.box import CarBox
+from panomap.instance.render import render_comparison
 
 METHODS = ("prior", "poisson", "bpa", "siren", "scene")
 
@@ -29,6 +30,7 @@ class EvalSettings:
     num_points: int = 20_000
     siren_steps: int = 500
     thresholds_m: tuple[float, float] = (0.05, 0.1)
+    render: bool = False  # RUN/instances/compare/<id>.png per car
 
 
 def _read_json(path: Path):
@@ -99,13 +101,18 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
         gt_pts = sample_mesh_points(gt_dir / truth[iid]["mesh"], cfg.num_points, seed=0)
         row = {"instance_id": iid, "num_points": rec["num_points"],
                "car_type": truth[iid].get("car_type"), "methods": {}}
+        meshes = {}
         for method in cfg.methods:
-            mesh = _method_mesh(method, run_dir, rec, obs, box, cfg, cache)
-            row["methods"][method] = _metrics(mesh, gt_pts, cfg)
-            if mesh is not None and method not in ("prior", "scene"):
+            meshes[method] = _method_mesh(method, run_dir, rec, obs, box, cfg, cache)
+            row["methods"][method] = _metrics(meshes[method], gt_pts, cfg)
+            if meshes[method] is not None and method not in ("prior", "scene"):
                 out = run_dir / "instances" / "baselines" / method / f"{iid}.ply"
                 out.parent.mkdir(parents=True, exist_ok=True)
-                mesh.export(out)
+                meshes[method].export(out)
+        if cfg.render:
+            render_comparison(run_dir / "instances" / "compare" / f"{iid}.png", box,
+                              obs["points"], load_mesh(gt_dir / truth[iid]["mesh"]), meshes,
+                              row["methods"])
         cars.append(row)
     report = {"num_cars": len(cars), "cars": cars, "mean": _means(cars, cfg.methods, True),
               "mean_own": _means(cars, cfg.methods, False)}
