@@ -115,6 +115,8 @@ def instances(
     if prior is not None:
         cfg.instance.prior_path = str(prior)
     dataset = open_dataset(data, sequence=sequence)
+    if detections is None and dataset.num_labelled() == 0:
+        raise ConfigError(f"{data}: has no labels to take car instances from; pass --detections.")
     cars = None
     if detections is not None:
         from panomap.instance.detections import observations_from_detections, read_detections
