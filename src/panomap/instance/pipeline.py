@@ -31,12 +31,13 @@ class InstanceSummary:
 
 
 def resolve_prior(path: str | Path) -> Path:
-    """The prior as given, else the one shipped in the package (``panomap/priors/car.pt``)."""
+    """The prior as given; the default ``priors/car.pt`` falls back to the packaged one when run
+    outside the repository (so an installed panomap finds its shipped prior)."""
     p = Path(path)
     if p.is_file():
         return p
-    shipped = Path(__file__).resolve().parent.parent / "priors" / p.name
-    if shipped.is_file():
+    shipped = Path(__file__).resolve().parent.parent / "priors" / "car.pt"
+    if p == Path("priors/car.pt") and shipped.is_file():
         return shipped
     raise DataError(f"{path}: prior file does not exist (train one with 'panomap prior train').")
 
