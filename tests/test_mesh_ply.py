@@ -33,3 +33,10 @@ def test_ply_round_trip_keeps_colours_and_class_ids(tmp_path):
     np.testing.assert_allclose(np.asarray(o3.vertex_colors) * 255, train_colors(ids), atol=0.5)
     tm = trimesh.load(path, process=False)
     np.testing.assert_array_equal(tm.visual.vertex_colors[:, :3], train_colors(ids))
+
+
+def test_nearest_colouring_ignores_unlabelled_map_points():
+    # The unlabelled point (train id 0) is the nearest to the vertex, but only labelled ones count.
+    map_xyz = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, 3.0]])
+    ids = nearest_labels(np.zeros((1, 3)), map_xyz, np.array([0, 15]))
+    assert ids.tolist() == [15]

@@ -12,15 +12,23 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from panomap.errors import ConfigError, DataError
-from panomap.io.labels import train_colors
+from panomap.io.labels import IGNORE_TRAIN_ID, train_colors
 
 
 def nearest_labels(vertices: np.ndarray, map_xyz: np.ndarray, map_ids: np.ndarray) -> np.ndarray:
-    """The train id of each vertex's nearest labelled map point (scipy cKDTree)."""
-    if len(map_xyz) == 0:
+    """The train id of each vertex's nearest labelled map point (scipy cKDTree).
+
+    Map points with train id 0 (ignored, or from unlabelled scans that trained geometry only) are
+    not labelled points, so they take no part: otherwise a map built from partly labelled scans
+    comes out black wherever an unlabelled keyframe was nearest.
+    """
+    map_ids = np.asarray(map_ids)
+    labelled = map_ids != IGNORE_TRAIN_ID
+    if not labelled.any():
         raise DataError("the map holds no labelled points to colour the mesh by nearest label.")
-    _, idx = cKDTree(np.asarray(map_xyz, dtype=np.float64)).query(vertices, k=1, workers=-1)
-    return np.asarray(map_ids)[idx].astype(np.uint8)
+    tree = cKDTree(np.asarray(map_xyz, dtype=np.float64)[labelled])
+    _, idx = tree.query(vertices, k=1, workers=-1)
+    return map_ids[labelled][idx].astype(np.uint8)
 
 
 def field_labels(vertices: np.ndarray, semantics_fn: Callable[[np.ndarray], np.ndarray],
