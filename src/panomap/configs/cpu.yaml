@@ -12,8 +12,8 @@ model:
   num_frequencies: 64
   hidden_dim: 128
   num_hidden_layers: 3
-  semantic_hidden_dim: 64
-  semantic_num_hidden_layers: 2
+  semantic_hidden_dim: 128
+  semantic_num_hidden_layers: 3
   activation: relu
 sampling:
   keyframe_every: 3
