@@ -17,6 +17,7 @@ FAST = {
     "train": {"iterations_per_keyframe": 3, "final_iterations": 60},
     "mesh": {"resolution_m": 0.4},
     "eval": {"num_sample_points": 100_000, "miou_max_points": 50_000},
+    "instance": {"fit_iterations": 10, "grid_resolution": 24},
 }
 
 
@@ -26,7 +27,7 @@ def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
     s = run_demo(out=run, preset="tiny", data=tiny_city, overrides=FAST, tsdf_voxel_m=0.2)
     assert time.perf_counter() - t0 < 180
     for name in ("config.yaml", "scene_model.pt", "mesh/scene.ply", "metrics.json",
-                 "tsdf/mesh/scene.ply", "tsdf/metrics.json", "demo.json"):
+                 "mesh/panoptic.ply", "tsdf/mesh/scene.ply", "tsdf/metrics.json", "demo.json"):
         assert (run / name).is_file(), name
     for png in ("render_panomap.png", "render_tsdf.png"):
         assert 5_000 < (run / png).stat().st_size < 300_000
@@ -36,6 +37,7 @@ def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
     assert m["semantic"]["miou"] > 0.3 and "road" in m["semantic"]["per_class"]
     assert set(m["prbonn"]["by_threshold"]) == {"0.1", "0.2"}
     assert s["tsdf"]["memory"]["map_bytes"] > m["memory"]["map_bytes"] > 0
+    assert s["instances"]["completed"] >= 1 and s["instances"]["failed"] == 0
     mesh = read_semantic_ply(run / "mesh" / "scene.ply")
     assert len(mesh["faces"]) > 1000
     assert {9, 13} <= set(np.unique(mesh["semantic"]).tolist())  # road and building

@@ -1,8 +1,10 @@
-"""``panomap demo`` end to end: simulate -> map -> mesh -> eval -> TSDF baseline -> table + PNGs.
+"""``panomap demo`` end to end: simulate -> map -> mesh -> eval -> cars completed by the prior
+(panoptic map) -> TSDF baseline -> table + PNGs.
 
 Every stage writes into one run folder (``results/<timestamp>/`` unless told otherwise):
 ``data/`` (the simulated city), ``config.yaml``, ``scene_model.pt``, ``mesh/scene.ply``,
-``metrics.json``, ``tsdf/`` (the baseline's mesh and metrics), ``render_*.png`` and ``demo.json``.
+``metrics.json``, ``instances/`` and ``mesh/panoptic.ply``, ``tsdf/`` (the baseline's mesh and
+metrics), ``render_*.png`` and ``demo.json``.
 With ``resume`` a stage whose output already exists is not run again.
 """
 
@@ -65,10 +67,25 @@ def _map(data: Path, run_dir: Path, cfg: Config, resume: bool, con: Console) -> 
     return summary["wall_s"]
 
 
+def _panoptic(data: Path, run_dir: Path, cfg: Config, con: Console) -> dict:
+    """Complete the parked cars with the shipped prior and write ``mesh/panoptic.ply``."""
+    from panomap.instance.pipeline import run_instances
+    from panomap.io import open_dataset
+
+    t0 = _stage(con, "instances: complete cars with the category prior")
+    s = run_instances(run_dir, open_dataset(data), cfg.instance, cfg.sampling.keyframe_every)
+    out = {"completed": len(s.completed), "skipped_sparse": len(s.skipped_sparse),
+           "failed": len(s.failed), "panoptic": str(s.panoptic_path),
+           "time_s": time.perf_counter() - t0}
+    con.print(f"completed {out['completed']} cars, skipped {out['skipped_sparse']} with fewer "
+              f"than {cfg.instance.min_points} points, {out['failed']} failed: {s.panoptic_path}")
+    return out
+
+
 def run_demo(out: Path | None = None, preset: str = "small", seed: int = 0,
              config: str = "cpu", tsdf_voxel_m: float = 0.1, data: Path | None = None,
              overrides: dict[str, Any] | None = None, resume: bool = False,
-             render: bool = True) -> dict:
+             render: bool = True, instances: bool = True) -> dict:
     """Run the whole demo; returns {"panomap": metrics, "tsdf": metrics, ...}."""
     from panomap.baseline.run import run_tsdf_baseline
     from panomap.commands.meshing import mesh_run, mesh_summary
@@ -90,6 +107,7 @@ def run_demo(out: Path | None = None, preset: str = "small", seed: int = 0,
     _stage(con, "evaluate panomap")
     ours = evaluate_run(run_dir, data / "ground_truth", cfg.eval)
     ours |= {"time_s": map_s + mesh_s, "map_s": map_s, "mesh_s": mesh_s}
+    panoptic = _panoptic(data, run_dir, cfg, con) if instances else None
 
     tsdf_dir = run_dir / "tsdf"
     if resume and (tsdf_dir / "metrics.json").is_file():
@@ -112,7 +130,7 @@ def run_demo(out: Path | None = None, preset: str = "small", seed: int = 0,
     ratio = tsdf["memory"]["map_bytes"] / max(ours["memory"]["map_bytes"], 1)
     summary = {"run_dir": str(run_dir), "data": str(data), "preset": preset, "seed": seed,
                "config": config, "overrides": overrides or {}, "tsdf_voxel_m": tsdf_voxel_m,
-               "memory_ratio_tsdf_over_panomap": ratio, "renders": renders,
+               "memory_ratio_tsdf_over_panomap": ratio, "renders": renders, "instances": panoptic,
                "total_s": time.perf_counter() - t_all, **results}
     (run_dir / "demo.json").write_text(json.dumps(summary, indent=2, default=float))
     _stage(con, "result")
