@@ -111,13 +111,41 @@ def _masked(tile: _Tile, cells: np.ndarray, step: int, mask) -> np.ndarray:
     return cells[mask(_cell_centres(tile, cells, step), slack)]
 
 
+def _near_map(tile: _Tile, cells: np.ndarray, step: int, mask, near: np.ndarray):
+    """:func:`_masked` for one level of coarse-to-fine, with the same answer per cell.
+
+    ``near`` holds, per cell, a map point found for its parent (-1: none). Its distance bounds
+    the cell's own distance to the map from above, so where it is already short enough the k-d
+    tree is skipped; only the rest is looked up. Returns the kept cells and their points.
+    """
+    if mask is None or len(cells) == 0:
+        return cells, near
+    slack = step * tile.grid.step_m * np.sqrt(3) / 2
+    centres = _cell_centres(tile, cells, step)
+    if not hasattr(mask, "tree"):  # any other mask callable: look every cell up
+        keep = mask(centres, slack)
+        return cells[keep], near[keep]
+    r = mask.distance_m + slack
+    pts = mask.tree.data
+    bound = np.where(near >= 0, np.linalg.norm(centres - pts[np.maximum(near, 0)], axis=1),
+                     np.inf)
+    todo = ~(bound + 1e-6 < r)
+    near = near.copy()
+    if np.any(todo):
+        d, i = mask.tree.query(centres[todo], k=1, distance_upper_bound=r, workers=-1)
+        near[todo] = np.where(np.isfinite(d), i, -1)  # MapMask's test: a point within r
+    keep = ~todo | (near >= 0)
+    return cells[keep], near[keep]
+
+
 def _fine_cells(tile: _Tile, field: _Field, coarse_factor: int, safety: float,
                 mask=None) -> np.ndarray:
     """Origins of the full-resolution cells that may hold the surface (coarse-to-fine)."""
     step = coarse_factor
     cells = _lattice(np.array(tile.values.shape) - 1, step)
+    near = np.full(len(cells), -1)
     while True:
-        cells = _masked(tile, cells, step, mask)
+        cells, near = _near_map(tile, cells, step, mask, near)
         if len(cells) == 0:
             return cells
         corners = (cells[:, None, :] + step * _CORNERS[None]).reshape(-1, 3)
@@ -127,11 +155,12 @@ def _fine_cells(tile: _Tile, field: _Field, coarse_factor: int, safety: float,
         centre_vals = None if centres is None else tile.values[tuple(centres.T)]
         keep = _active(tile.corner_values(cells, step), centre_vals,
                        tile.grid.step_m * step * np.sqrt(3), safety)
-        cells = cells[keep]
+        cells, near = cells[keep], near[keep]
         if step == 1 or len(cells) == 0:
             return cells
         step //= 2
         cells = (cells[:, None, :] + step * _CORNERS[None]).reshape(-1, 3)
+        near = np.repeat(near, 8)
 
 
 def _tile_mesh(tile: _Tile, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -154,18 +183,37 @@ def _tile_mesh(tile: _Tile, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return verts, faces
 
 
-def weld(vertices: np.ndarray, faces: np.ndarray):
+def _maybe_shared(verts: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Vertices that may have an exact copy: on the tile's x/y border (the neighbour tile has
+    one) or on a node (a node whose value is exactly 0 is a vertex of every edge it ends)."""
+    off = np.abs(verts - np.round(verts)) < 1e-3  # float32 vertices: a margin, not equality
+    border = np.any(off[:, :2] & ((verts[:, :2] < 0.5) | (verts[:, :2] > cells[:2] - 0.5)), axis=1)
+    return border | np.all(off, axis=1)
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray, shared: np.ndarray | None = None):
     """Merge vertices shared by neighbouring tiles and drop the triangles that collapse.
 
-    Nodes whose value is exactly 0 give zero-area triangles that only collapse once both tiles'
-    copies of a vertex are merged, so degenerate faces are removed after welding.
+    A vertex on a tile border is computed from the same two node values in both tiles, so the
+    copies agree to rounding (compared at 1e-8 m, as trimesh does) and only the ``shared`` ones
+    (default: all) need comparing. Nodes
+    whose value is exactly 0 give zero-area triangles that only collapse once the copies of
+    their vertex are merged, so such faces are removed after welding.
     """
     import trimesh
 
-    mesh = trimesh.Trimesh(vertices, faces, process=True)
-    mesh.update_faces(mesh.nondegenerate_faces())
-    mesh.remove_unreferenced_vertices()
-    return mesh
+    idx = np.arange(len(vertices)) if shared is None else np.flatnonzero(shared)
+    remap = np.arange(len(vertices))
+    if len(idx):
+        _, first, inverse = np.unique(np.round(vertices[idx], 8), axis=0, return_index=True,
+                                      return_inverse=True)
+        remap[idx] = idx[first][inverse.reshape(-1)]
+    f = remap[faces]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    used = np.zeros(len(vertices), dtype=bool)
+    used[f.reshape(-1)] = True
+    new_index = np.cumsum(used) - 1
+    return trimesh.Trimesh(vertices[used], new_index[f], process=False)
 
 
 def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
@@ -184,7 +232,7 @@ def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
     total = np.array(grid.shape) - 1
     tile_cells = -(-tile_cells // coarse_factor) * coarse_factor
     starts = _lattice(np.array([total[0], total[1], 1]), tile_cells)
-    all_v, all_f, offset = [], [], 0
+    all_v, all_f, all_shared, offset = [], [], [], 0
     for s in tqdm(starts, desc="mesh tiles", disable=not progress, leave=False):
         start = np.array([s[0], s[1], 0])
         cells = np.minimum(tile_cells, total - start)
@@ -199,10 +247,11 @@ def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
         if len(faces):
             all_v.append(grid.origin_m + (verts + start) * grid.step_m)
             all_f.append(faces + offset)
+            all_shared.append(_maybe_shared(verts, cells))
             offset += len(verts)
     if not all_f:
         return MeshResult(np.zeros((0, 3)), np.zeros((0, 3), np.int64), field.count,
                           time.perf_counter() - t0)
-    mesh = weld(np.concatenate(all_v), np.concatenate(all_f))
+    mesh = weld(np.concatenate(all_v), np.concatenate(all_f), np.concatenate(all_shared))
     return MeshResult(np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int64),
                       field.count, time.perf_counter() - t0)
