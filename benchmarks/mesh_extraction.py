@@ -42,15 +42,19 @@ def main() -> None:
     grid = grid_for_scene(scene, cfg)
     rows: dict[str, dict] = {}
     all_seconds: dict[str, list[float]] = {}
+    # CPU seconds (all threads of this process) as well: the wall time of a run on this shared
+    # machine depends on what the other processes do meanwhile, its CPU time much less.
+    all_cpu: dict[str, list[float]] = {}
     # coarse-to-fine runs before and after dense and keeps its faster time, so that a change in
     # the machine's load during the (long) dense run does not decide the ratio on its own.
     for name, c2f in (("coarse-to-fine", True), ("dense", False), ("coarse-to-fine", True)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = extract_mesh(scene.sdf, grid, coarse_to_fine=c2f, coarse_factor=cfg.coarse_factor,
                          safety=cfg.refine_safety, chunk=cfg.query_chunk_points,
                          tile_cells=cfg.tile_cells, mask=mask)
-        sec = time.perf_counter() - t0
+        sec, cpu = time.perf_counter() - t0, time.process_time() - c0
         all_seconds.setdefault(name, []).append(sec)
+        all_cpu.setdefault(name, []).append(cpu)
         if name in rows and rows[name]["seconds"] <= sec:
             continue
         rows[name] = {"seconds": sec, "queries": r.num_queries,
@@ -65,9 +69,10 @@ def main() -> None:
         "n_x": grid.n_x, "n_z": grid.n_z, "z_start": grid.z_start,
         **{f"{k}_{q}": v[q] for k, v in rows.items()
            for q in ("seconds", "queries", "triangles", "vertices")},
-        "all_seconds": all_seconds,
+        "all_seconds": all_seconds, "all_cpu_seconds": all_cpu,
         "load_average_after": list(os.getloadavg()),
         "speedup": rows["dense"]["seconds"] / rows["coarse-to-fine"]["seconds"],
+        "cpu_speedup": min(all_cpu["dense"]) / min(all_cpu["coarse-to-fine"]),
         "query_ratio": rows["dense"]["queries"] / rows["coarse-to-fine"]["queries"],
         "surface_gap_chamfer_l1_m": gap["chamfer_l1_m"],
         "vertices_identical_fraction": min(gap["precision"], gap["recall"]),
@@ -76,7 +81,8 @@ def main() -> None:
     print(text)
     if args.out:
         args.out.write_text(text)
-    print(f"dense / coarse-to-fine time: {out['speedup']:.1f}x, queries {out['query_ratio']:.1f}x,"
+    print(f"dense / coarse-to-fine time: {out['speedup']:.1f}x (CPU {out['cpu_speedup']:.1f}x),"
+          f" queries {out['query_ratio']:.1f}x,"
           f" triangles {len(b.faces)} vs {len(a.faces)}, gap {gap['chamfer_l1_m']:.2e} m")
 
 
