@@ -8,7 +8,7 @@ import sys
 import pytest
 import yaml
 
-from panomap.config import Config, config_from_dict, dump_config, load_config
+from panomap.config import Config, config_from_dict, dump_config, load_config, with_overrides
 from panomap.errors import ConfigError
 
 
@@ -36,6 +36,15 @@ def test_invalid_values_name_the_key():
         config_from_dict({"data": {"max_range_m": -1}})
     with pytest.raises(ConfigError, match="must be 1"):
         config_from_dict({"sampling": {"off_surface_global": 0.9}})
+
+
+def test_overrides_are_validated_and_keep_the_rest():
+    cfg = load_config("cpu")
+    new = with_overrides(cfg, "--threshold-m", eval={"threshold_m": 0.3})
+    assert new.eval.threshold_m == 0.3 and cfg.eval.threshold_m == 0.5
+    assert new.model_dump(exclude={"eval"}) == cfg.model_dump(exclude={"eval"})
+    with pytest.raises(ConfigError, match=r"--threshold-m: 'eval.threshold_m' is invalid"):
+        with_overrides(cfg, "--threshold-m", eval={"threshold_m": -1.0})
 
 
 def test_yaml_file_errors_name_the_file(tmp_path):

@@ -225,6 +225,18 @@ def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
         raise ConfigError(_explain(err, source)) from None
 
 
+def with_overrides(cfg: Config, source: str, **sections: dict[str, Any]) -> Config:
+    """A validated copy of ``cfg`` with ``sections[name][key]`` set, e.g. from command options.
+
+    ``model_copy(update=...)`` would skip validation; this refuses a bad value with the same
+    one-sentence :class:`ConfigError` as a bad YAML key.
+    """
+    data = cfg.model_dump()
+    for name, values in sections.items():
+        data[name].update(values)
+    return config_from_dict(data, source)
+
+
 def resolve_config_path(name_or_path: str | Path) -> Path:
     """A path as given, or a preset name from ``configs/`` (e.g. ``cpu`` or ``paper.yaml``)."""
     path = Path(name_or_path)

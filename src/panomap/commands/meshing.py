@@ -66,20 +66,16 @@ def mesh(
     ] = False,
 ) -> None:
     """Extract the semantic mesh (marching cubes on the paper's anisotropic grid)."""
-    from panomap.config import MeshConfig
-    from panomap.errors import ConfigError
+    from panomap.config import with_overrides
 
-    cfg = run_config(run_dir).mesh.model_dump()
+    options: dict = {}
     if resolution_m is not None:
-        cfg["resolution_m"] = resolution_m
+        options["resolution_m"] = resolution_m
     if color_by is not None:
-        cfg["color_by"] = color_by
+        options["color_by"] = color_by
     if dense:
-        cfg["coarse_to_fine"] = False
-    try:
-        mesh_cfg = MeshConfig.model_validate(cfg)
-    except ValueError as err:
-        raise ConfigError(f"mesh options are invalid: {err.errors()[0]['msg']}.") from None
+        options["coarse_to_fine"] = False
+    mesh_cfg = with_overrides(run_config(run_dir), "mesh options", mesh=options).mesh
     Console().print(mesh_summary(mesh_run(run_dir, mesh_cfg)))
 
 

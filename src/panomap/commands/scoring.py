@@ -85,10 +85,12 @@ def eval_cmd(
     ] = None,
 ) -> None:
     """Evaluate a run: Chamfer, P/R/F (paper and PRBonn protocols), mIoU, map memory."""
-    cfg = run_config(run_dir).eval
-    if threshold_m is not None:
-        cfg = cfg.model_copy(update={"threshold_m": threshold_m})
-    out = evaluate_run(run_dir, gt, cfg)
+    from panomap.config import with_overrides
+
+    cfg = run_config(run_dir)
+    if threshold_m is not None:  # validated: a copy with update= would take -1 m
+        cfg = with_overrides(cfg, "--threshold-m", eval={"threshold_m": threshold_m})
+    out = evaluate_run(run_dir, gt, cfg.eval)
     print_results({"panomap": out}, f"eval {run_dir}")
     near = out["semantic_nearest_map_point"].get("miou")
     if near is not None:
