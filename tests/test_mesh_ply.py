@@ -40,3 +40,21 @@ def test_nearest_colouring_ignores_unlabelled_map_points():
     map_xyz = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, 3.0]])
     ids = nearest_labels(np.zeros((1, 3)), map_xyz, np.array([0, 15]))
     assert ids.tolist() == [15]
+
+
+def test_unreadable_ply_is_a_data_error_naming_the_file(tmp_path):
+    import pytest
+
+    from panomap.errors import DataError
+    from panomap.eval.ground_truth import load_gt_points
+
+    bad = tmp_path / "bad.ply"
+    bad.write_text("not a ply\n")
+    for read in (read_semantic_ply, load_gt_points):
+        with pytest.raises(DataError, match="bad.ply: cannot be read"):
+            read(bad)
+    no_faces = tmp_path / "points.ply"
+    no_faces.write_text("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                        "property float y\nproperty float z\nend_header\n0 0 0\n")
+    with pytest.raises(DataError, match="no 'face' element"):
+        read_semantic_ply(no_faces)

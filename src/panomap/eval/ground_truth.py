@@ -12,13 +12,11 @@ from panomap.io.labels import to_train_ids
 
 def load_gt_points(gt_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """World xyz (N, 3) and train ids (N,) of the ground-truth static points."""
-    from plyfile import PlyData
+    from panomap.mesh.ply import read_ply
 
     gt_dir = Path(gt_dir)
     path = gt_dir / "points.ply" if gt_dir.is_dir() else gt_dir
-    if not path.is_file():
-        raise DataError(f"{path}: ground-truth points.ply does not exist.")
-    v = PlyData.read(str(path))["vertex"].data
+    v = read_ply(path, "ground-truth points.ply")["vertex"].data
     names = v.dtype.names or ()
     for key in ("x", "y", "z", "semantic"):
         if key not in names:

@@ -38,22 +38,38 @@ def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
     return path.stat().st_size
 
 
-def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
-    """``vertices``, ``faces``, ``colors`` and ``semantic`` of a PLY written above."""
-    from plyfile import PlyData
+def read_ply(path: Path, what: str, elements: tuple[str, ...] = ("vertex",), **kwargs):
+    """``PlyData.read`` that answers a missing, unreadable or incomplete file with a DataError
+    naming it (``what`` says which file it should have been)."""
+    from plyfile import PlyData, PlyParseError
 
     path = Path(path)
     if not path.is_file():
-        raise DataError(f"{path}: mesh file does not exist.")
+        raise DataError(f"{path}: {what} does not exist.")
+    try:
+        ply = PlyData.read(str(path), **kwargs)
+    except (PlyParseError, ValueError, OSError) as err:
+        raise DataError(f"{path}: cannot be read as the {what} ({err}).") from None
+    for name in elements:
+        if name not in ply:
+            raise DataError(f"{path}: the {what} has no '{name}' element.")
+    return ply
+
+
+def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
+    """``vertices``, ``faces``, ``colors`` and ``semantic`` of a PLY written above."""
+    elements = ("vertex", "face")
     # All faces are triangles; telling plyfile so makes it read them as one array (much faster).
     try:
-        ply = PlyData.read(str(path), known_list_len={"face": {"vertex_indices": 3}})
-    except Exception:  # noqa: BLE001 - a PLY with other polygons: read it the general way
-        ply = PlyData.read(str(path))
+        ply = read_ply(path, "mesh file", elements,
+                       known_list_len={"face": {"vertex_indices": 3}})
+    except DataError:  # e.g. a PLY with other polygons: read it the general way
+        ply = read_ply(path, "mesh file", elements)
+    path = Path(path)
     v = ply["vertex"].data
-    names = v.dtype.names
-    if "semantic" not in names:
-        raise DataError(f"{path}: has no per-vertex 'semantic' property.")
+    for key in ("x", "y", "z", "red", "green", "blue", "semantic"):
+        if key not in v.dtype.names:
+            raise DataError(f"{path}: has no per-vertex '{key}' property.")
     faces = np.vstack(ply["face"].data["vertex_indices"]) if len(ply["face"].data) else \
         np.zeros((0, 3), dtype=np.int64)
     return {
