@@ -83,15 +83,6 @@ def prior_train(
     console.print(table)
 
 
-def _run_config(run_dir: Path, config: str | None):
-    from panomap.config import load_config
-
-    if config is not None:
-        return load_config(config)
-    return load_config(run_dir / "config.yaml") if (run_dir / "config.yaml").is_file() else \
-        load_config(None)
-
-
 def instances(
     run: Annotated[Path, typer.Argument(help="A run folder (uses RUN/mesh/scene.ply).")],
     data: Annotated[Path, typer.Option(help="The labelled sequence the run was built from.")],
@@ -106,12 +97,14 @@ def instances(
     """Complete every parked car with the category prior and write the panoptic map."""
     import torch
 
+    from panomap.commands.meshing import run_config
+    from panomap.config import load_config
     from panomap.instance.pipeline import run_instances
     from panomap.io import open_dataset
 
     if threads:
         torch.set_num_threads(threads)
-    cfg = _run_config(run, config)
+    cfg = load_config(config) if config is not None else run_config(run)
     if prior is not None:
         cfg.instance.prior_path = str(prior)
     dataset = open_dataset(data, sequence=sequence)
