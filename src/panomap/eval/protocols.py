@@ -22,7 +22,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from panomap.eval.metrics import metrics_from_distances, nearest_distances, sample_points
+from panomap.eval.metrics import (
+    nearest_distances,
+    reconstruction_metrics,
+    sample_mesh_points,
+    sample_points,
+)
 
 
 def _mesh(vertices: np.ndarray, faces: np.ndarray):
@@ -34,12 +39,9 @@ def _mesh(vertices: np.ndarray, faces: np.ndarray):
 def paper_protocol(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
                    threshold_m: float = 0.5, n: int = 1_000_000, seed: int = 0) -> dict:
     """The paper's CD / P / R / F at ``threshold_m`` from ``n`` samples on each side."""
-    from panomap.eval.metrics import sample_mesh_points
-
     pred = sample_mesh_points(_mesh(vertices, faces), n, seed=seed)
     gt = sample_points(gt_xyz, n, seed=seed + 1)
-    out = metrics_from_distances(nearest_distances(pred, gt), nearest_distances(gt, pred),
-                                 threshold_m)
+    out = reconstruction_metrics(pred, gt, threshold_m)
     out["protocol"] = "paper"
     return out
 
@@ -63,8 +65,6 @@ def prbonn_protocol(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
                     truncation_acc_m: float = 0.5, truncation_com_m: float = 0.5,
                     n: int = 1_000_000, seed: int = 0) -> dict:
     """PRBonn-style accuracy/completeness, Chamfer-L1/L2 and P/R/F at each threshold."""
-    from panomap.eval.metrics import sample_mesh_points
-
     lo, hi = gt_xyz.min(axis=0), gt_xyz.max(axis=0)
     lo[2] -= down_sample_m
     hi[2] += down_sample_m
