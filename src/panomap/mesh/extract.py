@@ -100,24 +100,18 @@ def _cell_centres(tile: _Tile, cells: np.ndarray, step: int) -> np.ndarray:
     return tile.grid.nodes(*(cells + tile.start + step / 2).T)
 
 
-def _masked(tile: _Tile, cells: np.ndarray, step: int, mask) -> np.ndarray:
-    """Cells (of ``step`` nodes) whose centre is near the map; a cell of size ``step`` gets the
-    slack of its half-diagonal, so it is kept whenever any of its fine cells would be."""
-    if mask is None or len(cells) == 0:
-        return cells
-    # A fine cell inside lies within (step - 1) half-diagonals of this centre, and is kept
-    # within one fine half-diagonal of slack: together, step half-diagonals of fine cells.
-    slack = step * tile.grid.step_m * np.sqrt(3) / 2
-    return cells[mask(_cell_centres(tile, cells, step), slack)]
+def _near_map(tile: _Tile, cells: np.ndarray, step: int, mask, near: np.ndarray | None = None):
+    """Cells (of ``step`` nodes) whose centre is near the map, and a map point for each.
 
-
-def _near_map(tile: _Tile, cells: np.ndarray, step: int, mask, near: np.ndarray):
-    """:func:`_masked` for one level of coarse-to-fine, with the same answer per cell.
-
-    ``near`` holds, per cell, a map point found for its parent (-1: none). Its distance bounds
-    the cell's own distance to the map from above, so where it is already short enough the k-d
-    tree is skipped; only the rest is looked up. Returns the kept cells and their points.
+    A cell of size ``step`` gets the slack of ``step`` fine half-diagonals: a fine cell inside
+    lies within (step - 1) of them from this centre and is kept within one of slack, so the cell
+    is kept whenever any of its fine cells would be. ``near`` holds, per cell, a map point found
+    for its parent (-1 or None: none). Its distance bounds the cell's own distance to the map
+    from above, so where it is already short enough the k-d tree is skipped; only the rest is
+    looked up. Returns the kept cells and their points.
     """
+    if near is None:
+        near = np.full(len(cells), -1)
     if mask is None or len(cells) == 0:
         return cells, near
     slack = step * tile.grid.step_m * np.sqrt(3) / 2
@@ -142,8 +136,7 @@ def _fine_cells(tile: _Tile, field: _Field, coarse_factor: int, safety: float,
                 mask=None) -> np.ndarray:
     """Origins of the full-resolution cells that may hold the surface (coarse-to-fine)."""
     step = coarse_factor
-    cells = _lattice(np.array(tile.values.shape) - 1, step)
-    near = np.full(len(cells), -1)
+    cells, near = _lattice(np.array(tile.values.shape) - 1, step), None
     while True:
         cells, near = _near_map(tile, cells, step, mask, near)
         if len(cells) == 0:
@@ -241,7 +234,7 @@ def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
         if coarse_to_fine:
             fine = _fine_cells(tile, field, coarse_factor, safety, mask)
         else:
-            fine = _masked(tile, _lattice(cells, 1), 1, mask)
+            fine = _near_map(tile, _lattice(cells, 1), 1, mask)[0]
             tile.fill(field, _lattice(cells + 1, 1))
         verts, faces = _tile_mesh(tile, fine)
         if len(faces):
