@@ -16,7 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from panomap.errors import DataError
-from panomap.eval.metrics import load_mesh, reconstruction_metrics, sample_mesh_points
+from panomap.eval.metrics import (
+    load_mesh,
+    metrics_from_distances,
+    nearest_distances,
+    sample_mesh_points,
+)
 from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisson_mesh, siren_mesh
 from panomap.instance.box import CarBox
 from panomap.instance.render import render_comparison
@@ -74,12 +79,16 @@ def _method_mesh(method: str, run_dir: Path, rec: dict, obs, box: CarBox, cfg, c
 
 
 def _metrics(mesh, gt_pts: np.ndarray, cfg: EvalSettings) -> dict | None:
+    """Both Chamfer distances and the F-score at each threshold, keyed ``f_<threshold>``."""
     if mesh is None or len(mesh.faces) == 0:
         return None
     pred = sample_mesh_points(mesh, cfg.num_points, seed=1)
-    near, far = (reconstruction_metrics(pred, gt_pts, t) for t in cfg.thresholds_m)
-    return {"chamfer_sq_m2": near["chamfer_sq_m2"], "chamfer_l1_m": near["chamfer_l1_m"],
-            "f_0.05": near["fscore"], "f_0.1": far["fscore"]}
+    # The nearest distances do not depend on the threshold: look them up once for all of them.
+    acc, comp = nearest_distances(pred, gt_pts), nearest_distances(gt_pts, pred)
+    scores = [metrics_from_distances(acc, comp, t) for t in cfg.thresholds_m]
+    out = {"chamfer_sq_m2": scores[0]["chamfer_sq_m2"], "chamfer_l1_m": scores[0]["chamfer_l1_m"]}
+    out.update({f"f_{t:g}": s["fscore"] for t, s in zip(cfg.thresholds_m, scores, strict=True)})
+    return out
 
 
 def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings(),
@@ -98,7 +107,8 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
         obs = np.load(run_dir / "instances" / "observed" / f"{iid}.npz")
         obs = {k: obs[k].astype(np.float64) for k in ("points", "origins")}
         box = CarBox(np.array(rec["center_m"]), np.array(rec["size_m"]), rec["yaw_rad"])
-        gt_pts = sample_mesh_points(gt_dir / truth[iid]["mesh"], cfg.num_points, seed=0)
+        gt_mesh = load_mesh(gt_dir / truth[iid]["mesh"])
+        gt_pts = sample_mesh_points(gt_mesh, cfg.num_points, seed=0)
         row = {"instance_id": iid, "num_points": rec["num_points"],
                "car_type": truth[iid].get("car_type"), "methods": {}}
         meshes = {}
@@ -111,8 +121,7 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
                 meshes[method].export(out)
         if cfg.render:
             render_comparison(run_dir / "instances" / "compare" / f"{iid}.png", box,
-                              obs["points"], load_mesh(gt_dir / truth[iid]["mesh"]), meshes,
-                              row["methods"])
+                              obs["points"], gt_mesh, meshes, row["methods"])
         cars.append(row)
     report = {"num_cars": len(cars), "cars": cars, "mean": _means(cars, cfg.methods, True),
               "mean_own": _means(cars, cfg.methods, False)}
