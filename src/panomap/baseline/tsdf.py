@@ -15,7 +15,7 @@ import numpy as np
 
 from panomap.baseline.cubemap import cube_faces
 from panomap.config import DataConfig
-from panomap.io.labels import is_dynamic_or_outlier, to_train_ids
+from panomap.scene.stream import keyframe_indices, scan_train_ids, usable_scan
 
 BYTES_PER_VOXEL = 4 + 4  # float32 tsdf + float32 weight
 
@@ -38,15 +38,10 @@ class TsdfResult:
 
 
 def keyframe_points(scan, data: DataConfig) -> tuple[np.ndarray, np.ndarray | None]:
-    """Sensor-frame points of a scan after range limits and dynamic removal, plus train ids."""
-    r = np.linalg.norm(scan.points, axis=1)
-    keep = (r >= data.min_range_m) & (r <= data.max_range_m)
-    ids = None
-    if scan.semantic is not None:
-        if data.remove_dynamic:
-            keep &= ~is_dynamic_or_outlier(scan.semantic)
-        ids = to_train_ids(scan.semantic[keep])
-    return scan.points[keep], ids
+    """Sensor-frame points of a scan after range limits and dynamic removal, plus train ids
+    (the same filtering as panomap's keyframes)."""
+    scan, _ = usable_scan(scan, data)
+    return scan.points, scan_train_ids(scan)
 
 
 def _voxel_first(xyz: np.ndarray, ids: np.ndarray, voxel_m: float):
@@ -89,8 +84,7 @@ def run_tsdf(dataset, data: DataConfig, keyframe_every: int = 3, voxel_m: float 
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    n = len(dataset) if data.max_scans is None else min(len(dataset), data.max_scans)
-    keys = list(range(0, n, keyframe_every))
+    keys = keyframe_indices(len(dataset), keyframe_every, data.max_scans)
     vbg = _new_grid(voxel_m, block_res, block_count=20_000)
     lab_xyz, lab_ids = [np.zeros((0, 3))], [np.zeros(0, np.uint8)]
     for i in tqdm(keys, desc="tsdf keyframes", disable=not progress):

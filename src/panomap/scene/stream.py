@@ -80,9 +80,9 @@ def near_instance_mask(xyz: np.ndarray, label: np.ndarray, ids: tuple, radius_m:
     return np.isfinite(dist)
 
 
-def prepare_keyframe(
-    scan: Scan, number: int, data: DataConfig, sampling: SamplingConfig, norm: Normalizer
-) -> Keyframe:
+def usable_scan(scan: Scan, data: DataConfig) -> tuple[Scan, int]:
+    """The returns inside the range window, less outliers and moving objects when
+    ``data.remove_dynamic`` (and the scan is labelled), and how many of those were removed."""
     rng_m = np.linalg.norm(scan.points, axis=1)
     keep = (rng_m >= data.min_range_m) & (rng_m <= data.max_range_m)
     removed = 0
@@ -90,19 +90,31 @@ def prepare_keyframe(
         dyn = is_dynamic_or_outlier(scan.semantic)
         removed = int((keep & dyn).sum())
         keep &= ~dyn
-    scan = scan.select(keep)
+    return scan.select(keep), removed
+
+
+def scan_train_ids(scan: Scan) -> np.ndarray | None:
+    """The scan's train ids (None when unlabelled); an unknown raw id is a DataError."""
+    if scan.semantic is None:
+        return None
+    try:
+        return to_train_ids(scan.semantic)
+    except ValueError as err:
+        raise DataError(f"{scan.path or f'scan {scan.index}'}: {err}.") from None
+
+
+def prepare_keyframe(
+    scan: Scan, number: int, data: DataConfig, sampling: SamplingConfig, norm: Normalizer
+) -> Keyframe:
+    scan, removed = usable_scan(scan, data)
     if sampling.keyframe_voxel_size_m is not None:
         scan = scan.select(first_per_voxel(scan.points, sampling.keyframe_voxel_size_m))
     normals_s = estimate_normals(scan.points, sampling.normal_knn, sampling.normal_radius_m)
     xyz = scan.points_world()
     inside = norm.inside(xyz)
     normal = normals_s @ scan.pose[:3, :3].T.astype(np.float32)
-    if scan.semantic is not None:
-        try:
-            label = to_train_ids(scan.semantic)
-        except ValueError as err:
-            raise DataError(f"{scan.path or f'scan {scan.index}'}: {err}.") from None
-    else:
+    label = scan_train_ids(scan)
+    if label is None:
         label = np.zeros(len(xyz), np.uint8)
     xyz, normal, label = xyz[inside].astype(np.float32), normal[inside], label[inside]
     near = near_instance_mask(xyz, label, sampling.instance_train_ids, sampling.instance_radius_m)
