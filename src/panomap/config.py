@@ -267,7 +267,7 @@ def dump_config(cfg: Config, path: Path | None = None) -> str:
     """The config as YAML with every field; written to ``path`` when given (atomically)."""
     text = yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
     if path is not None:
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(path)
+        from panomap.io.atomic import atomic_write_text
+
+        atomic_write_text(path, text)
     return text

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.errors import DataError
+from panomap.io.atomic import atomic_write
 from panomap.io.labels import unknown_raw_ids
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
@@ -94,9 +95,5 @@ def encode_label(semantic: np.ndarray, instance: np.ndarray | None) -> np.ndarra
 
 
 def atomic_tofile(path: Path, array: np.ndarray) -> None:
-    """Write an array's raw bytes via a temp file and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    np.ascontiguousarray(array).tofile(tmp)
-    os.replace(tmp, path)
+    """Write an array's raw bytes atomically."""
+    atomic_write(path, np.ascontiguousarray(array).tofile)

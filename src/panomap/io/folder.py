@@ -20,6 +20,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io import checks
+from panomap.io.atomic import atomic_write
 from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
     detect_pose_format,
@@ -199,15 +200,14 @@ def write_folder_scan(
     points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
     remission = np.asarray(remission, dtype=np.float32).reshape(-1)
     path = root / f"{index:06d}.{fmt}"
-    tmp = path.with_name(f".{path.stem}.tmp.{fmt}")  # open3d picks the writer from the suffix
+    suffix = path.suffix  # open3d picks the writer from the temp file's suffix
     if fmt == "bin":
         checks.atomic_tofile(path, np.column_stack([points, remission]))
     elif fmt == "ply":
-        _write_ply(tmp, points, remission, semantic, instance)
-        tmp.replace(path)
+        atomic_write(path, lambda tmp: _write_ply(tmp, points, remission, semantic, instance),
+                     suffix)
     elif fmt == "pcd":
-        _write_pcd(tmp, points, remission)
-        tmp.replace(path)
+        atomic_write(path, lambda tmp: _write_pcd(tmp, points, remission), suffix)
     else:
         raise DataError(f"{path}: unknown scan type; use one of {', '.join(SCAN_SUFFIXES)}.")
     if semantic is not None and fmt != "ply":

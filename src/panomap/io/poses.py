@@ -6,19 +6,12 @@ crash never leaves a half-written poses file behind.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from panomap.errors import DataError
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temp file and ``os.replace``."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+from panomap.io.atomic import atomic_write_text
 
 
 def _numbers(path: Path, lineno: int, words: list[str]) -> np.ndarray:

@@ -14,9 +14,9 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io import checks
+from panomap.io.atomic import atomic_write_text
 from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
-    atomic_write_text,
     camera_from_lidar_poses,
     lidar_from_camera_poses,
     read_calib,

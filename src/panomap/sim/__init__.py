@@ -64,6 +64,7 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
     ``out/ground_truth`` (mesh.ply, points.ply, instances.json, cars/, sim.json). An interrupted
     run resumes from ``ground_truth/progress.npz``.
     """
+    from panomap.io.atomic import atomic_write_text
     from panomap.io.semantic_kitti import write_calib, write_poses, write_times
     from panomap.sim import ground_truth as gt
     from panomap.sim.city import City
@@ -106,6 +107,6 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
             "half_size_m": preset.half_size_m, "num_parked_cars": len(layout.parked),
             "num_moving_cars": len(cars), "num_pedestrians": len(people),
             **stats}
-    (gt_dir / "sim.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    atomic_write_text(gt_dir / "sim.json", json.dumps(meta, indent=1, sort_keys=True) + "\n")
     (gt_dir / CHECKPOINT_NAME).unlink(missing_ok=True)
     return out

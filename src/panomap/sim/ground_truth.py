@@ -8,24 +8,15 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
+from panomap.io.atomic import atomic_write, atomic_write_text
 from panomap.sim.geometry import LabelledMesh
 from panomap.sim.layout import ParkedCar
-
-
-def _atomic(path: Path, write) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
-    return path
-
 
 _VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
 _FACE = np.dtype([("vertex_indices", "<i4", (3,)), ("semantic", "<u2"), ("instance", "<u2")])
@@ -68,7 +59,7 @@ def write_mesh_ply(path: Path, meshes: LabelledMesh | Iterable[LabelledMesh]) ->
                 with open(body, "rb") as src:
                     shutil.copyfileobj(src, out, length=1 << 24)
 
-    _atomic(path, write)
+    atomic_write(path, write)
     vbody.unlink()
     fbody.unlink()
     return path
@@ -87,5 +78,4 @@ def write_instances(gt_dir: Path, parked: list[ParkedCar]) -> Path:
             "yaw_rad": round(car.yaw_rad, 6), "car_type": car.car_type,
             "car_seed": car.car_seed, "mesh": rel,
         })
-    text = json.dumps(entries, indent=1) + "\n"
-    return _atomic(gt_dir / "instances.json", lambda p: p.write_text(text))
+    return atomic_write_text(gt_dir / "instances.json", json.dumps(entries, indent=1) + "\n")

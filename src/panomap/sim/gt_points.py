@@ -8,11 +8,12 @@ memory stays bounded however long the sequence is.
 
 from __future__ import annotations
 
-import os
 import shutil
 from pathlib import Path
 
 import numpy as np
+
+from panomap.io.atomic import atomic_write
 
 GT_VOXEL_M = 0.05
 ROW = np.dtype([("key", "<i8"), ("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic", "<u2"),
@@ -114,11 +115,13 @@ class VoxelAccumulator:
                 count += len(chunk)
         header = PlyData([PlyElement.describe(np.empty(count, VERTEX), "vertex")],
                          byte_order="<").header
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as out, open(body, "rb") as src:
-            out.write((header + "\n").encode("ascii"))
-            shutil.copyfileobj(src, out, length=1 << 24)
-        os.replace(tmp, path)
+
+        def write(tmp: Path) -> None:
+            with open(tmp, "wb") as out, open(body, "rb") as src:
+                out.write((header + "\n").encode("ascii"))
+                shutil.copyfileobj(src, out, length=1 << 24)
+
+        atomic_write(path, write)
         body.unlink()
         if self.spill_dir is not None:
             shutil.rmtree(self.spill_dir, ignore_errors=True)

@@ -7,11 +7,11 @@ saved atomically with the next scan index; a rerun with the same preset and seed
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from panomap.io.atomic import atomic_write
 from panomap.sim.city import City
 from panomap.sim.gt_points import VoxelAccumulator
 from panomap.sim.lidar import LidarModel, MeshScene, scan
@@ -31,9 +31,8 @@ def _load_checkpoint(path: Path, tag: str, acc: VoxelAccumulator) -> tuple[int, 
 def _save_checkpoint(path: Path, tag: str, next_scan: int, acc: VoxelAccumulator,
                      histogram: np.ndarray) -> None:
     rows, parts = acc.state()
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, tag=tag, next_scan=next_scan, rows=rows, parts=parts, histogram=histogram)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: np.savez(tmp, tag=tag, next_scan=next_scan, rows=rows,
+                                            parts=parts, histogram=histogram), ".npz")
 
 
 def run_scans(city: City, lidar: LidarModel, poses: np.ndarray, cars: list[MovingCar],
