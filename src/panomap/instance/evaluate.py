@@ -24,6 +24,7 @@ from panomap.eval.metrics import (
 )
 from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisson_mesh, siren_mesh
 from panomap.instance.box import CarBox
+from panomap.instance.panoptic import inside_car
 from panomap.instance.render import render_comparison
 
 METHODS = ("prior", "poisson", "bpa", "siren", "scene")
@@ -57,8 +58,8 @@ def _scene_crop(run_dir: Path, box: CarBox, cache: dict):
     scene = cache["scene"]
     if scene is None:
         return None
-    inside = box.contains(scene.triangles_center, 0.2)
-    inside &= scene.triangles_center[:, 2] > box.center[2] - box.size[2] / 2 + 0.08
+    # The same faces the panoptic map replaces by the completed car.
+    inside = inside_car(scene.triangles_center, box, margin_m=0.2, ground_clear_m=0.08)
     return scene.submesh([np.flatnonzero(inside)], append=True) if inside.any() else None
 
 

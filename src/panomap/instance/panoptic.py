@@ -35,7 +35,9 @@ def face_labels(faces: np.ndarray, vertex_semantic: np.ndarray) -> np.ndarray:
     return np.where(lab[:, 1] == lab[:, 2], lab[:, 1], lab[:, 0])
 
 
-def _inside_car(centroids: np.ndarray, box: CarBox, margin_m: float, ground_clear_m: float):
+def inside_car(centroids: np.ndarray, box: CarBox, margin_m: float = 0.2,
+               ground_clear_m: float = 0.08) -> np.ndarray:
+    """Which face centroids lie in the car's box grown by ``margin_m``, but above the ground."""
     local = box.to_box(centroids)
     half = box.size / 2.0
     horiz = np.all(np.abs(local[:, :2]) <= half[:2] + margin_m, axis=1)
@@ -51,7 +53,7 @@ def merge_cars(vertices: np.ndarray, faces: np.ndarray, face_semantic: np.ndarra
     if len(faces):
         centroids = vertices[faces].mean(axis=1)
         for _, _, box in cars:
-            keep &= ~_inside_car(centroids, box, margin_m, ground_clear_m)
+            keep &= ~inside_car(centroids, box, margin_m, ground_clear_m)
     vs, fs = [vertices], [faces[keep]]
     sem, inst = [face_semantic[keep]], [np.zeros(int(keep.sum()), dtype=np.int64)]
     offset = len(vertices)
