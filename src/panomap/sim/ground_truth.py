@@ -8,14 +8,14 @@
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
-from panomap.io.atomic import atomic_write, atomic_write_text
+from panomap.io.atomic import atomic_write_text
 from panomap.sim.geometry import LabelledMesh
+from panomap.sim.gt_points import assemble_ply
 from panomap.sim.layout import ParkedCar
 
 _VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
@@ -31,8 +31,6 @@ def write_mesh_ply(path: Path, meshes: LabelledMesh | Iterable[LabelledMesh]) ->
     (minutes for a city), so plyfile makes the header and numpy writes the body in the same
     packed layout; plyfile reads the result back.
     """
-    from plyfile import PlyData, PlyElement
-
     if isinstance(meshes, LabelledMesh):
         meshes = [meshes]
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -49,20 +47,7 @@ def write_mesh_ply(path: Path, meshes: LabelledMesh | Iterable[LabelledMesh]) ->
             fv.write(v.tobytes())
             ff.write(f.tobytes())
             nv, nf = nv + len(v), nf + len(f)
-    header = PlyData([PlyElement.describe(np.empty(nv, _VERTEX), "vertex"),
-                      PlyElement.describe(np.empty(nf, _FACE), "face")], byte_order="<").header
-
-    def write(p: Path) -> None:
-        with open(p, "wb") as out:
-            out.write((header + "\n").encode("ascii"))
-            for body in (vbody, fbody):
-                with open(body, "rb") as src:
-                    shutil.copyfileobj(src, out, length=1 << 24)
-
-    atomic_write(path, write)
-    vbody.unlink()
-    fbody.unlink()
-    return path
+    return assemble_ply(path, [("vertex", _VERTEX, nv), ("face", _FACE, nf)], [vbody, fbody])
 
 
 def write_instances(gt_dir: Path, parked: list[ParkedCar]) -> Path:

@@ -104,8 +104,6 @@ class VoxelAccumulator:
 
     def write_ply(self, path: Path) -> int:
         """Write ``points.ply`` atomically; returns the number of points."""
-        from plyfile import PlyData, PlyElement
-
         path.parent.mkdir(parents=True, exist_ok=True)
         body = path.with_name(path.name + ".body")
         count = 0
@@ -113,19 +111,35 @@ class VoxelAccumulator:
             for chunk in self.chunks():
                 f.write(chunk.tobytes())
                 count += len(chunk)
-        header = PlyData([PlyElement.describe(np.empty(count, VERTEX), "vertex")],
-                         byte_order="<").header
-
-        def write(tmp: Path) -> None:
-            with open(tmp, "wb") as out, open(body, "rb") as src:
-                out.write((header + "\n").encode("ascii"))
-                shutil.copyfileobj(src, out, length=1 << 24)
-
-        atomic_write(path, write)
-        body.unlink()
+        assemble_ply(path, [("vertex", VERTEX, count)], [body])
         if self.spill_dir is not None:
             shutil.rmtree(self.spill_dir, ignore_errors=True)
         return count
+
+
+def assemble_ply(path: Path, elements: list[tuple[str, np.dtype, int]], bodies: list[Path]
+                 ) -> Path:
+    """Write a little-endian binary PLY atomically from body files already in its packed layout.
+
+    plyfile writes only the header (its row-by-row body writer takes minutes for a city); the
+    bodies are appended in order and then deleted. ``elements`` are (name, dtype, count).
+    """
+    from plyfile import PlyData, PlyElement
+
+    header = PlyData([PlyElement.describe(np.empty(n, dtype), name)
+                      for name, dtype, n in elements], byte_order="<").header
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as out:
+            out.write((header + "\n").encode("ascii"))
+            for body in bodies:
+                with open(body, "rb") as src:
+                    shutil.copyfileobj(src, out, length=1 << 24)
+
+    atomic_write(path, write)
+    for body in bodies:
+        body.unlink()
+    return path
 
 
 def _vertices(rows: np.ndarray) -> np.ndarray:
