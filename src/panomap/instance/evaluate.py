@@ -48,6 +48,16 @@ def _read_json(path: Path):
         raise DataError(f"{path}: is not valid JSON.") from None
 
 
+def _read_observed(path: Path) -> dict[str, np.ndarray]:
+    """A car's points and sensor origins as written by ``panomap instances``."""
+    if not path.is_file():
+        raise DataError(f"{path}: does not exist (run 'panomap instances' first).")
+    with np.load(path) as npz:
+        if not {"points", "origins"} <= set(npz.files):
+            raise DataError(f"{path}: lacks the 'points' and 'origins' arrays.")
+        return {k: npz[k].astype(np.float64) for k in ("points", "origins")}
+
+
 def _scene_crop(run_dir: Path, box: CarBox, cache: dict):
     """The scene map's mesh faces whose centroid lies in the car's box (grown by 0.2 m)."""
     import trimesh
@@ -64,10 +74,8 @@ def _scene_crop(run_dir: Path, box: CarBox, cache: dict):
 
 
 def _method_mesh(method: str, run_dir: Path, rec: dict, obs, box: CarBox, cfg, cache):
-    import trimesh
-
     if method == "prior":
-        return trimesh.load(run_dir / "instances" / rec["mesh"], process=False)
+        return load_mesh(run_dir / "instances" / rec["mesh"])
     if method == "poisson":
         return poisson_mesh(obs["points"], obs["origins"], box)
     if method == "bpa":
@@ -105,8 +113,7 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
         iid = rec["instance_id"]
         if iid not in truth:
             continue
-        obs = np.load(run_dir / "instances" / "observed" / f"{iid}.npz")
-        obs = {k: obs[k].astype(np.float64) for k in ("points", "origins")}
+        obs = _read_observed(run_dir / "instances" / "observed" / f"{iid}.npz")
         box = CarBox(np.array(rec["center_m"]), np.array(rec["size_m"]), rec["yaw_rad"])
         gt_mesh = load_mesh(gt_dir / truth[iid]["mesh"])
         gt_pts = sample_mesh_points(gt_mesh, cfg.num_points, seed=0)
