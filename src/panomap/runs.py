@@ -10,15 +10,26 @@ from panomap.config import Config, dump_config
 
 
 def new_run_dir(out: Path | None, base: Path = Path("results")) -> Path:
-    """``out`` if given, else ``results/<timestamp>/``; also points ``results/latest`` at it."""
+    """``out`` if given, else ``results/<timestamp>/``; also points ``results/latest`` at it.
+
+    Two runs started in the same second get ``<timestamp>_2`` and so on, never one shared folder.
+    """
     if out is None:
         stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-        out = base / stamp
-        out.mkdir(parents=True, exist_ok=True)
-        latest = base / "latest"
-        if latest.is_symlink() or latest.exists():
-            latest.unlink()
-        os.symlink(stamp, latest)
+        base.mkdir(parents=True, exist_ok=True)
+        out, n = base / stamp, 1
+        while True:
+            try:
+                out.mkdir()
+                break
+            except FileExistsError:
+                n += 1
+                out = base / f"{stamp}_{n}"
+        # Swap the link in one step, so a reader never finds results/latest missing.
+        tmp = base / f".latest.{os.getpid()}"
+        tmp.unlink(missing_ok=True)
+        os.symlink(out.name, tmp)
+        os.replace(tmp, base / "latest")
     out.mkdir(parents=True, exist_ok=True)
     return out
 
