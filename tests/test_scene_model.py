@@ -85,3 +85,19 @@ def test_scene_map_roundtrip(tmp_path):
     # Isotropic: one metre is the same number of units along every axis.
     steps = norm.to_unit(np.eye(3) + 1.0) - norm.to_unit(np.ones((3, 3)))
     assert np.allclose(np.linalg.norm(steps, axis=1), 1.0 / norm.half_extent_m)
+
+
+def test_scene_map_load_errors_name_the_file(tmp_path):
+    from panomap.errors import DataError
+    from panomap.scene.checkpoint import SCENE_MODEL_NAME
+
+    torch.save({"format": 1}, tmp_path / SCENE_MODEL_NAME)
+    with pytest.raises(DataError, match="scene_model.pt: is not a panomap file"):
+        SceneMap.load(tmp_path)
+    cfg = ModelConfig(hidden_dim=16, semantic_hidden_dim=16, num_frequencies=8)
+    norm = Normalizer(np.zeros(3), np.ones(3))
+    blob = cfg.model_dump(mode="json")
+    save_scene_model(tmp_path, SceneModel(cfg, 0.5), blob | {"hidden_dim": 32},
+                     norm.state_dict(), np.zeros((1, 3), np.float32), np.zeros(1, np.uint8))
+    with pytest.raises(DataError, match="scene_model.pt: its network does not match"):
+        SceneMap.load(tmp_path)

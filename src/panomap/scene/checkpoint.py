@@ -27,15 +27,29 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def load_torch(path: Path) -> dict:
-    """Load a panomap .pt file (plain dicts of tensors, numpy arrays and numbers)."""
+def load_torch(path: Path, keys: tuple[str, ...] = ()) -> dict:
+    """Load a panomap .pt file (plain dicts of tensors, numpy arrays and numbers) that must
+    hold ``keys``."""
     if not path.is_file():
         raise DataError(f"{path}: no such file; was the run finished or checkpointed?")
     try:
-        return torch.load(path, map_location="cpu", weights_only=False)
+        blob = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as err:  # a truncated or foreign file
         why = err.__class__.__name__
         raise DataError(f"{path}: cannot be read as a panomap file ({why}).") from None
+    missing = [k for k in keys if not isinstance(blob, dict) or k not in blob]
+    if missing:
+        raise DataError(f"{path}: is not a panomap file of this kind (no {', '.join(missing)}).")
+    return blob
+
+
+def load_weights(model: torch.nn.Module, state: dict, path: Path) -> None:
+    """``model.load_state_dict`` that names the file when its network differs from the config."""
+    try:
+        model.load_state_dict(state)
+    except RuntimeError:
+        raise DataError(f"{path}: its network does not match the model config it is loaded "
+                        "with (another scene.model section?).") from None
 
 
 def save_scene_model(

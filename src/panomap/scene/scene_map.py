@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from panomap.config import ModelConfig
-from panomap.scene.checkpoint import SCENE_MODEL_NAME, load_torch
+from panomap.scene.checkpoint import SCENE_MODEL_NAME, load_torch, load_weights
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer
 
@@ -39,11 +39,13 @@ class SceneMap:
     @classmethod
     def load(cls, run_dir: str | Path, device: torch.device | str | None = None) -> SceneMap:
         """Load ``RUN/scene_model.pt``; the device defaults to the CPU (no CUDA call)."""
-        blob = load_torch(Path(run_dir) / SCENE_MODEL_NAME)
+        path = Path(run_dir) / SCENE_MODEL_NAME
+        blob = load_torch(path, ("model_config", "state_dict", "normalizer", "map_xyz_m",
+                                 "map_train_ids"))
         cfg = ModelConfig.model_validate(blob["model_config"])
         normalizer = Normalizer.from_state_dict(blob["normalizer"])
         model = SceneModel(cfg, normalizer.half_extent_m)
-        model.load_state_dict(blob["state_dict"])
+        load_weights(model, blob["state_dict"], path)
         dev = torch.device(device) if device is not None else None
         return cls(model, normalizer, blob["map_xyz_m"], blob["map_train_ids"], device=dev)
 

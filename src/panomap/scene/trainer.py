@@ -22,6 +22,7 @@ from panomap.scene.checkpoint import (
     CHECKPOINT_NAME,
     atomic_torch_save,
     load_torch,
+    load_weights,
     save_scene_model,
 )
 from panomap.scene.losses import scene_loss
@@ -156,10 +157,11 @@ class Trainer:
         return path
 
     def load_checkpoint(self, path: Path) -> None:
-        state = load_torch(path)
+        state = load_torch(path, ("model", "optimizer", "normalizer", "memory", "next_keyframe",
+                                  "final_done", "stats", "rng"))
         self.norm = Normalizer.from_state_dict(state["normalizer"])
         self.sampler.norm = self.norm
-        self.model.load_state_dict(state["model"])
+        load_weights(self.model, state["model"], path)
         self.opt.load_state_dict(state["optimizer"])
         self.memory.load_state_dict(state["memory"])
         self.next_keyframe = int(state["next_keyframe"])
