@@ -34,6 +34,10 @@ def test_paper_grid_follows_eqs_16_and_17_on_a_flat_scene():
     assert g.step_m == pytest.approx(0.25)
     z = g.nodes(np.zeros(21), np.zeros(21), np.arange(21))[:, 2]
     assert z[0] == pytest.approx(-2.0) and z[-1] == pytest.approx(3.0)
+    # Z_min off the lattice: Z_start is floored, and the slab still reaches Z_max.
+    g = paper_grid(0.0, 10.0, 0.09, 0.21, n_x=100)
+    z = g.nodes(np.zeros(g.shape[2]), np.zeros(g.shape[2]), np.arange(g.shape[2]))[:, 2]
+    assert z[0] <= 0.09 and z[-1] >= 0.21
 
 
 def test_flat_scene_mesh_is_the_plane_and_grid_skips_empty_height():

@@ -50,8 +50,10 @@ def paper_grid(g_min: float, g_max: float, z_min: float, z_max: float, n_x: int)
     if not (g_min <= z_min <= z_max <= g_max):
         raise ConfigError(f"mesh grid: Z range [{z_min}, {z_max}] must lie in [G_min, G_max].")
     extent = g_max - g_min
-    n_z = max(2, math.ceil((z_max - z_min) / extent * n_x))
     z_start = math.floor((z_min - g_min) / extent * n_x)
+    # N_z of eq. (16) counted from the floored Z_start, so the top node still reaches Z_max
+    # (counting it from Z_min itself can leave the slab up to one step short).
+    n_z = max(2, math.ceil((z_max - g_min) / extent * n_x) - z_start)
     step = extent / n_x
     origin = np.array([g_min, g_min, g_min + z_start * step])
     return Grid(origin, step, (n_x + 1, n_x + 1, n_z + 1), n_x, n_z, z_start)
