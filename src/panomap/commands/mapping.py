@@ -42,6 +42,7 @@ def map_command(
     from panomap.device import pick_device
     from panomap.errors import ConfigError
     from panomap.io import open_dataset
+    from panomap.io.atomic import atomic_write_text
     from panomap.runs import new_run_dir, write_resolved_config
     from panomap.scene.checkpoint import CHECKPOINT_NAME
     from panomap.scene.trainer import Trainer
@@ -67,7 +68,7 @@ def map_command(
     summary = trainer.run(progress=not quiet)
     summary["wall_s"] = time.perf_counter() - t0
     summary["device"] = str(dev)
-    (run_dir / "map_summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    atomic_write_text(run_dir / "map_summary.json", json.dumps(summary, indent=2, default=float))
     _print_summary(run_dir, summary)
 
 
