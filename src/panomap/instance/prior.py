@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from panomap.errors import DataError
+from panomap.errors import ConfigError, DataError
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,16 @@ class PriorArch:
     num_layers: int = 6  # hidden layers; the skip re-enters before layer num_layers // 2
     clamp_delta: float = 0.1  # delta of the clamped L1 loss, in unit-cube units
     latent_sigma: float = 100.0  # prior std of z: the penalty is ||z||^2 / sigma^2
+
+    def __post_init__(self) -> None:
+        # The layer before the skip outputs hidden_dim - (latent_dim + 3) features, so that the
+        # re-entering input brings it back to hidden_dim: that count cannot be negative.
+        if self.num_layers < 2 or self.hidden_dim < self.latent_dim + 3:
+            raise ConfigError(
+                f"prior architecture: needs at least 2 layers and hidden_dim >= latent_dim + 3 "
+                f"for the skip connection, not {self.num_layers} layers, hidden_dim "
+                f"{self.hidden_dim} and latent_dim {self.latent_dim}."
+            )
 
 
 class SdfDecoder(nn.Module):
