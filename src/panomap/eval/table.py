@@ -49,7 +49,10 @@ def comparison_table(results: dict[str, dict], title: str) -> Table:
 
 def prbonn_table(results: dict[str, dict]) -> Table:
     """The PRBonn protocol row(s): accuracy, completeness, Chamfer and P/R/F per threshold."""
-    table = Table(title="PRBonn protocol (crop to GT box, 5 cm voxels, truncation 0.5 m)")
+    first = next((m["prbonn"] for m in results.values() if m.get("prbonn")), {})
+    voxel, trunc = first.get("down_sample_m", 0.05), first.get("truncation_acc_m", 0.5)
+    table = Table(title=f"PRBonn protocol (crop to GT box, {100 * voxel:g} cm voxels, "
+                        f"truncation {trunc:g} m)")
     for col in ("method", "acc (m)", "comp (m)", "CD-L1 (m)", "threshold", "P (%)", "R (%)",
                 "F (%)"):
         table.add_column(col, justify="right" if col != "method" else "left")
