@@ -5,7 +5,8 @@ Every stage writes into one run folder (``results/<timestamp>/`` unless told oth
 ``data/`` (the simulated city), ``config.yaml``, ``scene_model.pt``, ``mesh/scene.ply``,
 ``metrics.json``, ``instances/`` and ``mesh/panoptic.ply``, ``tsdf/`` (the baseline's mesh and
 metrics), ``render_*.png`` and ``demo.json``.
-With ``resume`` a stage whose output already exists is not run again.
+With ``resume`` the simulation, the mapping (from its checkpoint) and the TSDF baseline are
+not run again when their output exists; meshing, evaluation, instances and renders are.
 """
 
 from __future__ import annotations
