@@ -20,7 +20,6 @@ from panomap.sim.roads import (
     EDGE_LINE,
     LANE_W,
     MARK_HALF_W,
-    PARK,
     PARK_OUTER,
     ROAD,
     WALK,
@@ -61,8 +60,7 @@ def cell_labels(net: RoadNetwork, xc: np.ndarray, yc: np.ndarray) -> tuple[np.nd
     """Raw label and zone of every cell of the grid of centres ``xc`` x ``yc`` (nx, ny)."""
     ox, oy = net.offset_x(xc)[:, None], net.offset_y(yc)[None, :]
     zx, zy = net.zone_of(ox), net.zone_of(oy)
-    zone = np.minimum(zx, zy)
-    zone = np.where((zone == PARK) & (np.maximum(zx, zy) != BLOCK), ROAD, zone)
+    zone = net.combined_zone(zx, zy)
     label = LABEL_OF_ZONE[zone]
     mark = ((zx == ROAD) & (zy == BLOCK) & _markings(ox, yc[None, :])) | (
         (zy == ROAD) & (zx == BLOCK) & _markings(oy, xc[:, None]))

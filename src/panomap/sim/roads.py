@@ -77,12 +77,15 @@ class RoadNetwork:
         d = np.abs(offset)
         return np.select([d < LANE_W, d < PARK_OUTER, d < WALK_OUTER], [ROAD, PARK, WALK], BLOCK)
 
-    def zone(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Combined zone: a parking strip exists only alongside a block, not in a crossing."""
-        zx, zy = self.zone_of(self.offset_x(x)), self.zone_of(self.offset_y(y))
+    @staticmethod
+    def combined_zone(zx: np.ndarray, zy: np.ndarray) -> np.ndarray:
+        """The zone from those across the x and the y roads: a parking strip exists only
+        alongside a block, not in a crossing."""
         z = np.minimum(zx, zy)
-        park_ok = np.maximum(zx, zy) == BLOCK
-        return np.where((z == PARK) & ~park_ok, ROAD, z)
+        return np.where((z == PARK) & (np.maximum(zx, zy) != BLOCK), ROAD, z)
+
+    def zone(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return self.combined_zone(self.zone_of(self.offset_x(x)), self.zone_of(self.offset_y(y)))
 
     # ---- heights -----------------------------------------------------------------------
     def road_height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
