@@ -57,11 +57,11 @@ def signed_distance(mesh, points: np.ndarray) -> np.ndarray:
 
 def sample_points(mesh, count: int, rng: np.random.Generator) -> np.ndarray:
     """DeepSDF-style query points for a normalised mesh: near-surface (two sigmas) + uniform."""
-    import trimesh
+    from panomap.eval.metrics import sample_mesh_points
 
     n_uniform = int(round(count * UNIFORM_FRACTION))
     n_near = count - n_uniform
-    surface, _ = trimesh.sample.sample_surface(mesh, n_near, seed=int(rng.integers(2**31)))
+    surface = sample_mesh_points(mesh, n_near, seed=int(rng.integers(2**31)))
     sigmas = np.where(np.arange(n_near) % 2 == 0, NEAR_SIGMAS[0], NEAR_SIGMAS[1])
     near = surface + rng.normal(size=(n_near, 3)) * sigmas[:, None]
     uniform = rng.uniform(-0.5, 0.5, size=(n_uniform, 3))
