@@ -105,4 +105,5 @@ def build_cache(shapes: Iterable[tuple[str, object]], cache_dir: Path, count: in
 
 def load_cache(paths: list[Path]) -> np.ndarray:
     """All cached samples stacked into one (num_shapes, count, 4) float32 array."""
-    return np.stack([np.load(p) for p in paths]).astype(np.float32)
+    # The cached files are float32 already: no second full-size copy.
+    return np.stack([np.load(p) for p in paths]).astype(np.float32, copy=False)
