@@ -15,13 +15,9 @@ import numpy as np
 
 
 def ground_truth_points(sim_out: Path, max_points: int, seed: int = 0):
-    from plyfile import PlyData
+    from panomap.eval.ground_truth import load_gt_points
 
-    from panomap.io.labels import to_train_ids
-
-    v = PlyData.read(str(sim_out / "ground_truth" / "points.ply"))["vertex"]
-    xyz = np.c_[v["x"], v["y"], v["z"]].astype(np.float64)
-    ids = to_train_ids(np.asarray(v["semantic"]))
+    xyz, ids = load_gt_points(sim_out / "ground_truth")
     if len(xyz) > max_points:
         keep = np.random.default_rng(seed).choice(len(xyz), max_points, replace=False)
         xyz, ids = xyz[keep], ids[keep]

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from panomap.config import Config, config_from_dict, load_config
+from panomap.device import pick_device
 from panomap.scene.losses import scene_loss
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer
@@ -59,7 +60,7 @@ def measure(cfg: Config, iterations: int, threads: int, device: str) -> dict:
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     norm = Normalizer(np.array([-130.0, -130.0, -80.0]), np.array([130.0, 130.0, 80.0]))
-    dev = torch.device(device)
+    dev = pick_device(device)
     model = SceneModel(cfg.model, norm.half_extent_m).to(dev)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.train.learning_rate)
     mem = synthetic_memory(200_000, rng)
