@@ -87,13 +87,14 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
 
 
 def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: int,
-                  cars: list[CarObservation] | None = None, skipped: dict | None = None,
+                  cars: list[CarObservation] | None = None,
                   progress: bool = True) -> InstanceSummary:
     """The whole command; ``cars`` may come from a detections file instead of the labels."""
     from panomap.instance.prior import CarPrior
 
     run_dir = Path(run_dir)
-    prior = CarPrior.load(resolve_prior(cfg.prior_path))
+    prior_path = resolve_prior(cfg.prior_path)
+    prior = CarPrior.load(prior_path)
     if cars is None:
         cars, skipped = extract_instances(dataset, cfg.min_points, keyframe_every,
                                           box_limits(cfg), progress=progress)
@@ -103,7 +104,7 @@ def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: i
     out_dir = run_dir / "instances"
     out_dir.mkdir(parents=True, exist_ok=True)
     records, items, failed = complete_cars(cars, prior, cfg, out_dir, progress)
-    summary = InstanceSummary(records, dict(skipped or {}), failed)
+    summary = InstanceSummary(records, skipped, failed)
     scene = _scene_arrays(run_dir)
     summary.scene_mesh_used = scene is not None
     if scene is None:
@@ -111,7 +112,7 @@ def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: i
     pan = merge_cars(*scene, items, margin_m=cfg.box_margin_m)
     summary.panoptic_path = run_dir / "mesh" / "panoptic.ply"
     write_panoptic_ply(summary.panoptic_path, pan)
-    doc = {"prior": str(resolve_prior(cfg.prior_path)), "cars": records,
+    doc = {"prior": str(prior_path), "cars": records,
            "skipped_sparse": {str(k): v for k, v in summary.skipped_sparse.items()},
            "failed": failed, "min_points": cfg.min_points}
     tmp = out_dir / "instances.json.tmp"
