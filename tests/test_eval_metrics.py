@@ -63,3 +63,15 @@ def test_bad_inputs_raise_data_errors(tmp_path):
         reconstruction_metrics(np.zeros((0, 3)), _cloud(), 0.5)
     with pytest.raises(DataError):
         sample_mesh_points(tmp_path / "missing.ply", 10)
+
+
+def test_unreadable_mesh_is_a_data_error_naming_the_file(tmp_path):
+    import pytest
+
+    from panomap.errors import DataError
+    from panomap.eval.metrics import sample_mesh_points
+
+    bad = tmp_path / "car.ply"
+    bad.write_text("hello\n")
+    with pytest.raises(DataError, match="car.ply: cannot be read as a mesh"):
+        sample_mesh_points(bad, 10)

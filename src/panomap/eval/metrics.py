@@ -70,7 +70,10 @@ def load_mesh(mesh_or_path):
     path = Path(mesh_or_path)
     if not path.is_file():
         raise DataError(f"{path}: mesh file does not exist.")
-    mesh = trimesh.load(path, force="mesh", process=False)
+    try:
+        mesh = trimesh.load(path, force="mesh", process=False)
+    except (ValueError, RuntimeError, OSError) as err:  # not a mesh trimesh can read
+        raise DataError(f"{path}: cannot be read as a mesh ({err}).") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise DataError(f"{path}: holds no triangles to sample.")
     return mesh
