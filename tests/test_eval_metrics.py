@@ -66,11 +66,6 @@ def test_bad_inputs_raise_data_errors(tmp_path):
 
 
 def test_unreadable_mesh_is_a_data_error_naming_the_file(tmp_path):
-    import pytest
-
-    from panomap.errors import DataError
-    from panomap.eval.metrics import sample_mesh_points
-
     bad = tmp_path / "car.ply"
     bad.write_text("hello\n")
     with pytest.raises(DataError, match="car.ply: cannot be read as a mesh"):
