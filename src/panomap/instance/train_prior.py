@@ -126,5 +126,4 @@ def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTrai
             last_save = now
         if finished:
             break
-    decoder.eval()
     return CarPrior.load(out)
