@@ -3,9 +3,9 @@
 The decoder is an MLP over the concatenation [z, p] of a latent shape code and a point of the unit
 cube, with the input concatenated again half-way (DeepSDF's skip connection, which keeps the code
 and the coordinates available to the deeper layers) and a tanh output in the cube's units.
-Saved priors hold the decoder, its architecture and the training latents (their mean and spread
-initialise and regularise fitting); the optimiser state for resuming lives in a separate file so
-the shipped prior stays small.
+Saved priors hold the decoder, its architecture and the training latents (fitting starts from
+the one that explains a car's points best); the optimiser state for resuming lives in a separate
+file so the shipped prior stays small.
 """
 
 from __future__ import annotations
@@ -86,9 +86,6 @@ class CarPrior:
     @property
     def arch(self) -> PriorArch:
         return self.decoder.arch
-
-    def mean_latent(self) -> torch.Tensor:
-        return self.latents.mean(dim=0)
 
     def save(self, path: Path) -> None:
         """Write atomically (temp file, then os.replace): a crash keeps the previous file."""
