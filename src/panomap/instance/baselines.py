@@ -129,7 +129,7 @@ def siren_mesh(points, origins, box: CarBox, cfg: SirenSettings = SirenSettings(
         loss.backward()
         opt.step()
     model.eval()
-    mesh = latent_mesh_from_fn(lambda p: model(p), cfg.resolution)
+    mesh = latent_mesh_from_fn(model, cfg.resolution)
     if mesh is None:
         return None
     mesh.vertices = box.from_unit(mesh.vertices)
