@@ -84,7 +84,10 @@ def render_views(vertices: np.ndarray, faces: np.ndarray, colors: np.ndarray, ou
 
 def render_ply(ply_path: Path, out_png: Path, title: str = "", max_faces: int = 60_000) -> Path:
     """Render a semantic PLY written by :mod:`panomap.mesh.ply`."""
+    from panomap.errors import DataError
     from panomap.mesh.ply import read_semantic_ply
 
     m = read_semantic_ply(ply_path)
+    if len(m["faces"]) == 0:  # matplotlib would fail on the empty view limits
+        raise DataError(f"{ply_path}: holds no triangles to render.")
     return render_views(m["vertices"], m["faces"], m["colors"], out_png, title, max_faces)
