@@ -81,9 +81,9 @@ class SceneMap:
         return self._chunks(xyz_m, lambda p: torch.softmax(self.model.semantic_logits(p), -1))
 
     def semantics(self, xyz_m: np.ndarray) -> np.ndarray:
-        """(N,) train ids (argmax of the semantic head)."""
-        logits = self._chunks(xyz_m, self.model.semantic_logits)
-        return np.argmax(logits, axis=1).astype(np.uint8)
+        """(N,) train ids (argmax of the semantic head, per chunk: no (N, 20) logits kept)."""
+        ids = self._chunks(xyz_m, lambda p: self.model.semantic_logits(p).argmax(-1))
+        return ids.astype(np.uint8)
 
     def map_points(self) -> tuple[np.ndarray, np.ndarray]:
         """The replay memory: on-surface map points (M,3) in world metres and their train ids."""
