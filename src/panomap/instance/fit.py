@@ -18,6 +18,8 @@ import torch
 
 from panomap.instance.box import CarBox
 from panomap.instance.prior import CarPrior, clamped_l1, latent_penalty
+from panomap.mesh.extract import extract_mesh
+from panomap.mesh.grid import Grid
 
 
 @dataclass
@@ -98,45 +100,30 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
     return z.detach()[0].numpy(), final
 
 
-def _evaluate(sdf_fn, pts: np.ndarray) -> np.ndarray:
-    with torch.no_grad():
-        return torch.cat([sdf_fn(c) for c in torch.from_numpy(pts).split(65536)]).numpy()
-
-
-def sdf_grid(sdf_fn, resolution: int = 64, coarse_every: int = 3, band: float = 0.06):
-    """SDF values on a ``resolution``^3 grid over the unit cube, coarse to fine.
-
-    A grid ``coarse_every`` times coarser is evaluated first and trilinearly interpolated; only
-    fine points where that interpolation is within ``band`` of zero are evaluated exactly (about
-    a fifth of them for a car), the rest keep the interpolated value, whose sign is right there.
-    """
-    from scipy.interpolate import RegularGridInterpolator
-
-    axis = np.linspace(-0.5, 0.5, resolution, dtype=np.float32)
-    fine = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
-    n_coarse = max(2, (resolution - 1) // coarse_every + 1)
-    caxis = np.linspace(-0.5, 0.5, n_coarse, dtype=np.float32)
-    coarse = np.stack(np.meshgrid(caxis, caxis, caxis, indexing="ij"), axis=-1).reshape(-1, 3)
-    cvals = _evaluate(sdf_fn, coarse).reshape(n_coarse, n_coarse, n_coarse)
-    vals = RegularGridInterpolator((caxis, caxis, caxis), cvals)(fine).astype(np.float32)
-    near = np.abs(vals) < band
-    vals[near] = _evaluate(sdf_fn, fine[near])
-    return vals.reshape(resolution, resolution, resolution)
-
-
 def latent_mesh_from_fn(sdf_fn, resolution: int = 64):
-    """Marching cubes of sdf_fn(points) = 0 on the unit cube; None when there is no crossing."""
-    import trimesh
-    from skimage.measure import marching_cubes
+    """Marching cubes of sdf_fn(points) = 0 on ``resolution``^3 nodes over the unit cube; None
+    when there is no crossing. ``sdf_fn`` maps a (N, 3) float32 tensor to (N,) values.
 
-    sdf = sdf_grid(sdf_fn, resolution)
-    if sdf.min() >= 0 or sdf.max() <= 0:
-        return None
+    This is the scene mesher's coarse-to-fine extraction on a unit-cube grid. Its pruning assumes
+    a metric SDF, which training with the clamped loss (delta 0.1) only gives near the surface, so
+    the coarse step is 4 nodes: the thresholds (0.17 at cell corners, 0.08 at centres at 64^3)
+    then stay about that near.
+    """
+    import trimesh
+
     step = 1.0 / (resolution - 1)
-    # skimage's default ('descent') winds the faces so their normals point outwards for an SDF
-    # that is negative inside; the tests check the volume sign.
-    verts, faces, _, _ = marching_cubes(sdf, level=0.0, spacing=(step, step, step))
-    return trimesh.Trimesh(verts - 0.5, faces, process=True)
+    grid = Grid(np.full(3, -0.5), step, (resolution,) * 3, resolution - 1, resolution - 1, 0)
+
+    def field(xyz: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return sdf_fn(torch.from_numpy(xyz.astype(np.float32))).numpy()
+
+    # Faces come out wound so their normals point outwards for an SDF that is negative inside
+    # (skimage's 'descent'); the tests check the volume sign.
+    res = extract_mesh(field, grid, coarse_factor=4, chunk=65536, progress=False)
+    if len(res.faces) == 0:
+        return None
+    return trimesh.Trimesh(res.vertices, res.faces, process=True)
 
 
 def latent_mesh(prior: CarPrior, z: np.ndarray, resolution: int = 64):
