@@ -19,11 +19,15 @@ def read_labelled_mesh(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not path.is_file():
         raise DataError(f"{path}: the ground-truth mesh is missing; run `panomap simulate` first.")
     # A known list length lets plyfile read the faces as one array, not row by row.
-    ply = PlyData.read(str(path), known_list_len={"face": {"vertex_indices": 3}})
-    v = np.stack([ply["vertex"][k] for k in "xyz"], axis=1).astype(np.float64)
-    face = ply["face"]
-    faces = np.stack(face["vertex_indices"]).astype(np.int64)
-    return v, faces, np.asarray(face["semantic"], np.int64)
+    try:
+        ply = PlyData.read(str(path), known_list_len={"face": {"vertex_indices": 3}})
+        v = np.stack([ply["vertex"][k] for k in "xyz"], axis=1).astype(np.float64)
+        face = ply["face"]
+        faces = np.stack(face["vertex_indices"]).astype(np.int64)
+        semantic = np.asarray(face["semantic"], np.int64)
+    except Exception as err:  # plyfile raises several types for truncated or foreign files
+        raise DataError(f"{path}: is not a readable labelled ground-truth mesh ({err}).") from None
+    return v, faces, semantic
 
 
 def write_preview(out: Path, png: Path | None = None, dpi: int = 110, margin_m: float = 60.0
@@ -73,7 +77,7 @@ def write_preview(out: Path, png: Path | None = None, dpi: int = 110, margin_m: 
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    present = sorted(set(np.unique(sem).tolist()))
+    present = np.unique(sem).tolist()
     handles = [Patch(color=raw_colors(np.array([c]))[0] / 255.0, label=raw_name(c))
                for c in present]
     ax.legend(handles=[*handles, ax.lines[1]], loc="upper left", bbox_to_anchor=(1.01, 1.0),
