@@ -59,6 +59,9 @@ def test_yaml_file_errors_name_the_file(tmp_path):
     bad.write_text("data: [unclosed\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_config(bad)
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")  # a binary file given as the config
+    with pytest.raises(ConfigError, match="bad.yaml: is not valid YAML"):
+        load_config(bad)
     with pytest.raises(ConfigError, match="no such config file or preset"):
         load_config(tmp_path / "missing.yaml")
 

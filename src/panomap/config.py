@@ -256,7 +256,7 @@ def load_config(name_or_path: str | Path | None = None) -> Config:
     path = resolve_config_path(name_or_path)
     try:
         data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as err:
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise ConfigError(f"{path}: is not valid YAML ({err.__class__.__name__}).") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: must hold a mapping of sections, not {type(data).__name__}.")
