@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from panomap.errors import ConfigError
 from panomap.instance.prior import CarPrior, PriorArch, SdfDecoder, clamped_l1, latent_penalty
 
 
@@ -102,9 +103,15 @@ def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTrai
     start, history, done_s = 0, [], 0.0
     if resume and resume_path(out).is_file():
         state = torch.load(resume_path(out), weights_only=False)
-        decoder.load_state_dict(state["decoder"])
-        with torch.no_grad():
-            latents.copy_(state["latents"])
+        try:
+            decoder.load_state_dict(state["decoder"])
+            with torch.no_grad():
+                latents.copy_(state["latents"])
+        except RuntimeError:  # tensor shapes differ: another architecture or shape count
+            raise ConfigError(
+                f"{resume_path(out)}: was written for another architecture or number of shapes; "
+                "resume with the same settings or train without --resume."
+            ) from None
         opt.load_state_dict(state["optimizer"])
         start, history = int(state["epoch"]), list(state["history"])
         gen.set_state(state["rng"])
