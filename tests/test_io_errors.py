@@ -166,6 +166,10 @@ def test_bad_poses_file(kitti_copy):
     with pytest.raises(DataError) as err:
         open_dataset(kitti_copy)
     assert "line 1 has 11 numbers" in _one_sentence(err, "poses.txt")
+    (_seq(kitti_copy) / "poses.txt").write_bytes(b"\x89\xff\xfe binary")
+    with pytest.raises(DataError) as err:
+        open_dataset(kitti_copy)
+    assert "is a binary file" in _one_sentence(err, "poses.txt")
 
 
 def _cli(*args):

@@ -25,8 +25,12 @@ def _rows(path: Path) -> list[tuple[int, list[str]]]:
     """The non-empty, non-comment lines of a text file, split into words, with line numbers."""
     if not path.is_file():
         raise DataError(f"{path}: the file does not exist.")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: is a binary file, not a text file of numbers.") from None
     rows = []
-    for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+    for lineno, line in enumerate(text.splitlines(), start=1):
         words = line.split()
         if words and not words[0].startswith("#"):
             rows.append((lineno, words))
