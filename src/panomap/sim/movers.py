@@ -103,7 +103,7 @@ def spawn_cars(lay: Layout, ego: Route, ego_s: np.ndarray, count: int,
     cars = []
     for c in range(count):
         shape = car_shape(HELDOUT_SEED_BASE + MOVER_SEED_OFFSET + c)
-        if c == 0:  # follows the ego 9-20 m ahead
+        if c == 0:  # follows the ego 8-19 m ahead
             gap = rng.uniform(11.0, 16.0) + 3.0 * np.sin(2 * np.pi * k / rng.uniform(30, 60))
             route, s = ego, ego_s + gap
         elif c % 2 == 1:  # comes towards the ego and passes it mid-sequence
