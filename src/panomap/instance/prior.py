@@ -114,7 +114,11 @@ class CarPrior:
             ) from None
         if not isinstance(blob, dict) or blob.get("format") != "panomap-car-prior-1":
             raise DataError(f"{path}: is not a panomap car prior file.")
-        decoder = SdfDecoder(PriorArch(**blob["arch"])).to(device)
-        decoder.load_state_dict(blob["decoder"])
+        try:
+            decoder = SdfDecoder(PriorArch(**blob["arch"])).to(device)
+            decoder.load_state_dict(blob["decoder"])
+            latents, names, info = blob["latents"].to(device), list(blob["names"]), blob["info"]
+        except (KeyError, TypeError, RuntimeError, ConfigError):  # missing or mismatched parts
+            raise DataError(f"{path}: is a damaged panomap car prior file.") from None
         decoder.eval()
-        return cls(decoder, blob["latents"].to(device), list(blob["names"]), dict(blob["info"]))
+        return cls(decoder, latents, names, dict(info))
