@@ -191,3 +191,13 @@ def test_cli_missing_sequence_exits_2(kitti_copy):
     res = _cli("info", str(kitti_copy), "--sequence", "5")
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert "sequences/05: no such sequence folder (sequences found: 00)." in res.stderr
+
+
+@pytest.mark.parametrize("fmt", ["ply", "bin"])
+def test_folder_writer_refuses_mismatched_lengths(tmp_path, fmt):
+    pts = np.zeros((5, 3), np.float32)
+    with pytest.raises(DataError, match="scan 0: 4 remissions for 5 points"):
+        write_folder_scan(tmp_path, 0, pts, np.zeros(4), fmt=fmt)
+    with pytest.raises(DataError, match="scan 0: 3 labels for 5 points"):
+        write_folder_scan(tmp_path, 0, pts, np.zeros(5), semantic=np.full(3, 40), fmt=fmt)
+    assert not list(tmp_path.glob("*.*"))  # nothing half-written

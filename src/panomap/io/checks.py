@@ -86,6 +86,25 @@ def read_label(path: Path, scan_path: Path, n_points: int) -> tuple[np.ndarray, 
     return semantic, instance
 
 
+def scan_arrays(index: int, points: np.ndarray, remission: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Points (N, 3) and remission (N,) as float32 for a writer, refusing unequal lengths."""
+    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    remission = np.asarray(remission, dtype=np.float32).reshape(-1)
+    if remission.shape[0] != points.shape[0]:
+        raise DataError(f"scan {index}: {remission.shape[0]} remissions for {len(points)} points.")
+    return points, remission
+
+
+def scan_label(index: int, semantic: np.ndarray, instance: np.ndarray | None, n_points: int
+               ) -> np.ndarray:
+    """The encoded ``.label`` array of a scan with ``n_points`` points, refusing other lengths."""
+    label = encode_label(semantic, instance)
+    if label.shape[0] != n_points:
+        raise DataError(f"scan {index}: {label.shape[0]} labels for {n_points} points.")
+    return label
+
+
 def encode_label(semantic: np.ndarray, instance: np.ndarray | None) -> np.ndarray:
     semantic = np.asarray(semantic, dtype=np.uint32)
     inst = np.zeros_like(semantic) if instance is None else np.asarray(instance, dtype=np.uint32)

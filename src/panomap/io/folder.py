@@ -197,8 +197,8 @@ def write_folder_scan(
     """Write one scan as ``root/{index:06d}.{fmt}``; labels go to ``labels/`` unless PLY."""
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
-    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-    remission = np.asarray(remission, dtype=np.float32).reshape(-1)
+    points, remission = checks.scan_arrays(index, points, remission)
+    label = None if semantic is None else checks.scan_label(index, semantic, instance, len(points))
     path = root / f"{index:06d}.{fmt}"
     suffix = path.suffix  # open3d picks the writer from the temp file's suffix
     if fmt == "bin":
@@ -210,8 +210,7 @@ def write_folder_scan(
         atomic_write(path, lambda tmp: _write_pcd(tmp, points, remission), suffix)
     else:
         raise DataError(f"{path}: unknown scan type; use one of {', '.join(SCAN_SUFFIXES)}.")
-    if semantic is not None and fmt != "ply":
-        label = checks.encode_label(semantic, instance)
+    if label is not None and fmt != "ply":
         checks.atomic_tofile(root / "labels" / f"{index:06d}.label", label)
     return path
 

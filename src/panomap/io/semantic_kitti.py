@@ -144,16 +144,11 @@ def write_scan(
 ) -> Path:
     """Write ``velodyne/{index:06d}.bin`` (and ``labels/{index:06d}.label``), each atomically."""
     seq_dir = Path(seq_dir)
-    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-    remission = np.asarray(remission, dtype=np.float32).reshape(-1)
-    if remission.shape[0] != points.shape[0]:
-        raise DataError(f"scan {index}: {remission.shape[0]} remissions for {len(points)} points.")
+    points, remission = checks.scan_arrays(index, points, remission)
     scan_path = seq_dir / "velodyne" / f"{index:06d}.bin"
-    checks.atomic_tofile(scan_path, np.column_stack([points, remission]).astype(np.float32))
+    checks.atomic_tofile(scan_path, np.column_stack([points, remission]))
     if semantic is not None:
-        label = checks.encode_label(semantic, instance)
-        if label.shape[0] != points.shape[0]:
-            raise DataError(f"scan {index}: {label.shape[0]} labels for {len(points)} points.")
+        label = checks.scan_label(index, semantic, instance, len(points))
         checks.atomic_tofile(seq_dir / "labels" / f"{index:06d}.label", label)
     return scan_path
 
