@@ -8,13 +8,12 @@ scan for sensor noise), so the same seed gives the same bytes and a run can resu
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from panomap.errors import ConfigError, DataError
-from panomap.sim.presets import PRESETS, Preset, get_preset
+from panomap.sim.presets import PRESETS, Preset, get_preset, with_scans
 
 __all__ = ["PRESETS", "Preset", "get_preset", "simulate"]
 
@@ -73,9 +72,8 @@ def simulate(preset: str | Preset, seed: int, out: Path, num_scans: int | None =
 
     if isinstance(preset, str):
         preset = get_preset(preset, num_scans)
-    elif num_scans is not None:
-        get_preset(preset.name, num_scans)  # validates the count
-        preset = replace(preset, num_scans=int(num_scans))
+    else:  # a Preset object need not be one of PRESETS, so its count is checked on its own
+        preset = with_scans(preset, num_scans)
     if int(seed) < 0:
         raise ConfigError(f"the simulator seed must be 0 or more, not {seed}.")
     out = Path(out)

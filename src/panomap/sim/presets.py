@@ -49,9 +49,13 @@ def get_preset(name: str, num_scans: int | None = None) -> Preset:
     if name not in PRESETS:
         raise ConfigError(f"simulator preset '{name}' is unknown; choose one of "
                           f"{', '.join(PRESETS)}.")
-    preset = PRESETS[name]
-    if num_scans is not None:
-        if num_scans < 1:
-            raise ConfigError(f"--scans must be at least 1, not {num_scans}.")
-        preset = replace(preset, num_scans=int(num_scans))
-    return preset
+    return with_scans(PRESETS[name], num_scans)
+
+
+def with_scans(preset: Preset, num_scans: int | None) -> Preset:
+    """``preset`` with a different scan count (``None`` keeps its own)."""
+    if num_scans is None:
+        return preset
+    if num_scans < 1:
+        raise ConfigError(f"--scans must be at least 1, not {num_scans}.")
+    return replace(preset, num_scans=int(num_scans))
