@@ -54,9 +54,13 @@ def merge_cars(vertices: np.ndarray, faces: np.ndarray, face_semantic: np.ndarra
         centroids = vertices[faces].mean(axis=1)
         for _, _, box in cars:
             keep &= ~inside_car(centroids, box, margin_m, ground_clear_m)
-    vs, fs = [vertices], [faces[keep]]
+    # Vertices of the dropped faces go too: the PLY would otherwise keep them, class 0, inside
+    # the completed cars.
+    used = np.zeros(len(vertices), dtype=bool)
+    used[faces[keep].reshape(-1)] = True
+    vs, fs = [vertices[used]], [(np.cumsum(used) - 1)[faces[keep]]]
     sem, inst = [face_semantic[keep]], [np.zeros(int(keep.sum()), dtype=np.int64)]
-    offset = len(vertices)
+    offset = int(used.sum())
     for iid, mesh, _ in cars:
         vs.append(np.asarray(mesh.vertices, dtype=np.float64))
         fs.append(np.asarray(mesh.faces, dtype=np.int64) + offset)
