@@ -51,6 +51,8 @@ def test_colours_are_rgb():
 
 def test_unknown_ids():
     np.testing.assert_array_equal(labels.unknown_raw_ids(np.array([0, 2, 10, 300, 2])), [2, 300])
+    assert labels.all_known(np.array(list(labels.RAW_CLASSES), np.uint16))
+    assert not labels.all_known(np.array([0, 10, 300], np.uint16))
     with pytest.raises(ValueError, match=r"\[2\]"):
         labels.to_train_ids(np.array([10, 2]))
     assert labels.raw_name(50) == "building" and labels.raw_name(7) == "unknown(7)"

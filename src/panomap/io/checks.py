@@ -12,7 +12,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io.atomic import atomic_write
-from panomap.io.labels import unknown_raw_ids
+from panomap.io.labels import all_known, unknown_raw_ids
 
 BIN_RECORD_BYTES = 16  # float32 x, y, z, remission
 LABEL_RECORD_BYTES = 4  # uint32: semantic id low 16 bits, instance id high 16 bits
@@ -58,6 +58,8 @@ def check_points(path: Path, points: np.ndarray) -> None:
 
 
 def check_raw_ids(path: Path, semantic: np.ndarray) -> None:
+    if all_known(semantic):
+        return
     unknown = unknown_raw_ids(semantic)
     if unknown.size:
         shown = ", ".join(str(int(i)) for i in unknown[:8])
