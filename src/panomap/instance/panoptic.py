@@ -105,10 +105,14 @@ def read_panoptic_ply(path: Path) -> PanopticMesh:
     path = Path(path)
     if not path.is_file():
         raise DataError(f"{path}: panoptic mesh file does not exist.")
-    ply = PlyData.read(str(path))
-    v, f = ply["vertex"].data, ply["face"].data
-    if "instance" not in f.dtype.names:
-        raise DataError(f"{path}: has no per-face 'instance' property.")
+    try:
+        ply = PlyData.read(str(path))
+        v, f = ply["vertex"].data, ply["face"].data
+    except Exception as err:  # plyfile raises several types for broken or foreign files
+        raise DataError(f"{path}: is not a readable mesh PLY ({err.__class__.__name__}).") from None
+    for key in ("semantic", "instance"):
+        if key not in f.dtype.names:
+            raise DataError(f"{path}: has no per-face '{key}' property.")
     faces = np.vstack(f["vertex_indices"]).astype(np.int64) if len(f) else np.zeros((0, 3), int)
     return PanopticMesh(np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64), faces,
                         np.asarray(f["semantic"], dtype=np.int64),
