@@ -78,20 +78,25 @@ def observations_from_detections(dataset, dets: list[Detection], min_score: floa
         if d.score >= min_score and 0 <= d.frame < len(dataset):
             world_box = _to_world(d.box, dataset.poses[d.frame])
             tracks.setdefault(d.track_id, []).append((d.frame, world_box))
-    out = []
+    boxes, by_frame = {}, {}
     for tid, items in sorted(tracks.items()):
-        boxes = [b for _, b in items]
+        merged = [b for _, b in items]
         # Headings are merged modulo pi (a detector may flip them); the fit resolves the flip.
-        yaw = 0.5 * float(np.angle(np.mean([np.exp(2j * b.yaw) for b in boxes])))
-        box = CarBox(np.mean([b.center for b in boxes], axis=0),
-                     np.median([b.size for b in boxes], axis=0), yaw)
-        pts, origins = [], []
-        for frame in sorted({f for f, _ in items}):
-            scan = dataset[frame]
-            world = scan.points_world()
+        yaw = 0.5 * float(np.angle(np.mean([np.exp(2j * b.yaw) for b in merged])))
+        boxes[tid] = CarBox(np.mean([b.center for b in merged], axis=0),
+                            np.median([b.size for b in merged], axis=0), yaw)
+        for frame in {f for f, _ in items}:
+            by_frame.setdefault(frame, []).append(tid)
+    parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {tid: [] for tid in boxes}
+    for frame in sorted(by_frame):  # each scan is read once, however many tracks it holds
+        scan = dataset[frame]
+        world = scan.points_world()
+        for tid in by_frame[frame]:
+            box = boxes[tid]
             bottom = box.center[2] - box.size[2] / 2.0
             inside = box.contains(world, margin_m) & (world[:, 2] > bottom + 0.05)  # not ground
-            pts.append(world[inside])
-            origins.append(np.broadcast_to(scan.pose[:3, 3], (int(inside.sum()), 3)))
-        out.append(CarObservation(tid, np.concatenate(pts), np.concatenate(origins), box))
-    return out
+            parts[tid].append((world[inside],
+                               np.broadcast_to(scan.pose[:3, 3], (int(inside.sum()), 3))))
+    return [CarObservation(tid, np.concatenate([p for p, _ in parts[tid]]),
+                           np.concatenate([o for _, o in parts[tid]]), boxes[tid])
+            for tid in boxes]
