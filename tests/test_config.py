@@ -45,6 +45,8 @@ def test_overrides_are_validated_and_keep_the_rest():
     assert new.model_dump(exclude={"eval"}) == cfg.model_dump(exclude={"eval"})
     with pytest.raises(ConfigError, match=r"--threshold-m: 'eval.threshold_m' is invalid"):
         with_overrides(cfg, "--threshold-m", eval={"threshold_m": -1.0})
+    with pytest.raises(ConfigError, match=r"demo: unknown key 'evl'; did you mean 'eval'\?"):
+        with_overrides(cfg, "demo", evl={"threshold_m": 0.3})
 
 
 def test_yaml_file_errors_name_the_file(tmp_path):

@@ -228,12 +228,12 @@ def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
 def with_overrides(cfg: Config, source: str, **sections: dict[str, Any]) -> Config:
     """A validated copy of ``cfg`` with ``sections[name][key]`` set, e.g. from command options.
 
-    ``model_copy(update=...)`` would skip validation; this refuses a bad value with the same
-    one-sentence :class:`ConfigError` as a bad YAML key.
+    ``model_copy(update=...)`` would skip validation; this refuses a bad value or an unknown
+    section or key with the same one-sentence :class:`ConfigError` as a bad YAML file.
     """
     data = cfg.model_dump()
     for name, values in sections.items():
-        data[name].update(values)
+        data.setdefault(name, {}).update(values)
     return config_from_dict(data, source)
 
 
