@@ -16,9 +16,10 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.instance.box import CarBox
+from panomap.instance.extract import CAR_RAW
 from panomap.io.labels import to_train_ids, train_colors
 
-CAR_TRAIN_ID = int(to_train_ids(np.array([10]))[0])
+CAR_TRAIN_ID = int(to_train_ids(np.array([CAR_RAW]))[0])
 
 
 @dataclass
