@@ -82,8 +82,8 @@ class ReplayMemory:
         return 1
 
     def state_dict(self) -> dict:
-        return {"per_voxel": self.per_voxel, **{k: v.copy() for k, v in self.data.items()}}
+        # Only the points: the quota is recomputed from the config's per_voxel on every insert.
+        return {k: v.copy() for k, v in self.data.items()}
 
     def load_state_dict(self, state: dict) -> None:
-        self.per_voxel = int(state["per_voxel"])
         self.data = {k: np.asarray(state[k], dtype=FIELDS[k][0]) for k in FIELDS}
