@@ -86,7 +86,8 @@ def sample_mesh_points(mesh_or_path, n: int, seed: int = 0,
 
     mesh = load_mesh(mesh_or_path)
     if len(mesh.faces) == 0 or mesh.area <= 0:
-        raise DataError("the mesh to sample has no area.")
+        name = "the mesh" if mesh is mesh_or_path else str(mesh_or_path)
+        raise DataError(f"{name}: has no area to sample points on.")
     pts, faces = trimesh.sample.sample_surface(mesh, int(n), seed=seed)
     pts = np.asarray(pts, dtype=np.float64)
     return (pts, np.asarray(faces)) if return_faces else pts
