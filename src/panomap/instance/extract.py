@@ -51,7 +51,7 @@ def accumulate_cars(dataset, keyframe_every: int = 3, max_scans: int | None = No
         if not scan.has_labels or scan.instance is None:
             continue
         world = scan.points_world()
-        is_car = scan.semantic == CAR_RAW
+        is_car = (scan.semantic == CAR_RAW) & (scan.instance != 0)  # 0: no instance id
         for iid in np.unique(scan.instance[is_car]):
             sel = is_car & (scan.instance == iid)
             cars.setdefault(int(iid), []).append(
@@ -60,7 +60,7 @@ def accumulate_cars(dataset, keyframe_every: int = 3, max_scans: int | None = No
         ground.append(np.unique(np.round(world[on_ground] / 0.2), axis=0) * 0.2)
     obs = {iid: CarObservation(iid, np.concatenate([p for p, _ in parts]),
                                np.concatenate([o for _, o in parts]))
-           for iid, parts in sorted(cars.items()) if iid != 0}
+           for iid, parts in sorted(cars.items())}
     ground_pts = np.unique(np.concatenate(ground), axis=0) if ground else np.zeros((0, 3))
     return obs, ground_pts
 
