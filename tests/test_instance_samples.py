@@ -51,3 +51,10 @@ def test_samples_follow_the_recipe_and_the_cache_resumes(tmp_path) -> None:
     stamp = paths[0].stat().st_mtime_ns
     again = build_cache([("box", mesh)], tmp_path, 2000, progress=False)
     assert again == paths and paths[0].stat().st_mtime_ns == stamp
+
+
+def test_an_unreadable_cache_file_is_sampled_again(tmp_path) -> None:
+    (tmp_path / "box.npy").write_bytes(b"not an npy file")
+    mesh = trimesh.creation.box(extents=(4.0, 2.0, 1.5))
+    paths = build_cache([("box", mesh)], tmp_path, 1000, progress=False)
+    assert np.load(paths[0]).shape == (1000, 4)

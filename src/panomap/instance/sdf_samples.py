@@ -82,11 +82,20 @@ def _save_atomic(path: Path, samples: np.ndarray) -> None:
     tmp.replace(path)
 
 
+def _cached(path: Path, count: int) -> bool:
+    """Whether ``path`` already holds ``count`` samples; an unreadable file is made again."""
+    try:
+        return path.is_file() and np.load(path, mmap_mode="r").shape == (count, 4)
+    except (ValueError, OSError):
+        return False
+
+
 def build_cache(shapes: Iterable[tuple[str, object]], cache_dir: Path, count: int,
                 progress: bool = True) -> list[Path]:
     """Write ``<name>.npy`` SDF samples for each (name, mesh) under ``cache_dir``.
 
-    Existing files with the right number of samples are kept, so an interrupted build resumes.
+    Existing files with the right number of samples are kept, so an interrupted build resumes;
+    unreadable ones are written again.
     """
     from tqdm import tqdm
 
@@ -96,7 +105,7 @@ def build_cache(shapes: Iterable[tuple[str, object]], cache_dir: Path, count: in
     for i, (name, mesh) in enumerate(tqdm(shapes, desc="SDF samples", unit="shape",
                                           disable=not progress)):
         path = cache_dir / f"{name}.npy"
-        if not (path.is_file() and np.load(path, mmap_mode="r").shape == (count, 4)):
+        if not _cached(path, count):
             normalised, _, _ = normalise_mesh(mesh)
             _save_atomic(path, sdf_samples(normalised, count, seed=i))
         paths.append(path)
