@@ -86,17 +86,24 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
     """MAP latent for unit-cube surface points (and free-space points); returns (z, loss)."""
     surf_t = torch.as_tensor(surf, dtype=torch.float32)
     free_t = None if free is None else torch.as_tensor(free, dtype=torch.float32)
-    for p in prior.decoder.parameters():
+    # The decoder stays fixed: no gradients for its weights, and the caller's flags come back.
+    params = list(prior.decoder.parameters())
+    flags = [p.requires_grad for p in params]
+    for p in params:
         p.requires_grad_(False)
-    z = torch.nn.Parameter(_best_training_code(prior, surf_t, free_t, cfg)[None])
-    opt = torch.optim.Adam([z], lr=cfg.learning_rate)
-    for _ in range(cfg.iterations):
-        loss = _loss(prior, z, surf_t, free_t, cfg).sum()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-    with torch.no_grad():
-        final = float(_loss(prior, z, surf_t, free_t, cfg).sum())
+    try:
+        z = torch.nn.Parameter(_best_training_code(prior, surf_t, free_t, cfg)[None])
+        opt = torch.optim.Adam([z], lr=cfg.learning_rate)
+        for _ in range(cfg.iterations):
+            loss = _loss(prior, z, surf_t, free_t, cfg).sum()
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+        with torch.no_grad():
+            final = float(_loss(prior, z, surf_t, free_t, cfg).sum())
+    finally:
+        for p, flag in zip(params, flags, strict=True):
+            p.requires_grad_(flag)
     return z.detach()[0].numpy(), final
 
 
