@@ -113,8 +113,8 @@ def latent_mesh_from_fn(sdf_fn, resolution: int = 64):
 
     This is the scene mesher's coarse-to-fine extraction on a unit-cube grid. Its pruning assumes
     a metric SDF, which training with the clamped loss (delta 0.1) only gives near the surface, so
-    the coarse step is 4 nodes: the thresholds (0.17 at cell corners, 0.08 at centres at 64^3)
-    then stay about that near.
+    the coarse step is 4 nodes: its thresholds (0.17 at cell corners, 0.08 at cell centres, at
+    64^3) then stay close to that band.
     """
     import trimesh
 
