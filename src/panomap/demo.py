@@ -18,15 +18,12 @@ from typing import Any
 
 from rich.console import Console
 
-from panomap.config import Config, config_from_dict, load_config
+from panomap.config import Config, load_config, with_overrides
 
 
 def merged_config(name: str, overrides: dict[str, Any] | None) -> Config:
     """A preset with some fields replaced, e.g. ``{"train": {"final_iterations": 20}}``."""
-    data = load_config(name).model_dump(mode="json")
-    for section, fields in (overrides or {}).items():
-        data.setdefault(section, {}).update(fields)
-    return config_from_dict(data, source=f"{name} + demo overrides")
+    return with_overrides(load_config(name), f"{name} + demo overrides", **(overrides or {}))
 
 
 def _stage(con: Console, name: str) -> float:

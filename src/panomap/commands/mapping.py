@@ -48,9 +48,9 @@ def map_command(
     from panomap.scene.trainer import Trainer
 
     if resume is not None:
-        if config is not None or out is not None:
+        if config is not None or out is not None or max_scans is not None:
             raise ConfigError("--resume continues a run with its own config.yaml and folder; "
-                              "drop --config and --out.")
+                              "drop --config, --out and --max-scans.")
         cfg = load_config(resume / "config.yaml")
         run_dir = resume
     else:

@@ -115,9 +115,12 @@ def tsdf_cmd(
     """Fuse the keyframes with Open3D's VoxelBlockGrid TSDF, mesh and evaluate it."""
     from panomap.baseline.run import run_tsdf_baseline
     from panomap.config import load_config
+    from panomap.errors import ConfigError
     from panomap.runs import new_run_dir
 
-    cfg = load_config(config)
+    if voxel_m <= 0:
+        raise ConfigError(f"--voxel-m must be positive, not {voxel_m:g}.")
+    cfg = load_config(config or "cpu")  # the same default as `panomap map`
     out_dir = new_run_dir(out)
     gt_dir = gt if gt is not None else Path(data) / "ground_truth"
     res = run_tsdf_baseline(data, sequence, cfg, voxel_m, out_dir,
