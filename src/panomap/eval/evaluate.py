@@ -6,7 +6,6 @@ The same function scores every method, so the rows of the side-by-side table are
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import numpy as np
 from panomap.config import EvalConfig
 from panomap.eval.protocols import paper_protocol, prbonn_protocol
 from panomap.eval.semantic import miou
+from panomap.io.atomic import atomic_write_text
 
 LabelFn = Callable[[np.ndarray], np.ndarray]
 
@@ -54,7 +54,4 @@ def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
 
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` atomically as indented JSON."""
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False))
-    os.replace(tmp, path)
+    atomic_write_text(Path(path), json.dumps(data, indent=2, sort_keys=False))

@@ -26,6 +26,7 @@ from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisso
 from panomap.instance.box import CarBox
 from panomap.instance.panoptic import inside_car
 from panomap.instance.render import render_comparison
+from panomap.io.atomic import atomic_write_text
 
 METHODS = ("prior", "poisson", "bpa", "siren", "scene")
 
@@ -133,9 +134,7 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
         cars.append(row)
     report = {"num_cars": len(cars), "cars": cars, "mean": _means(cars, cfg.methods, True),
               "mean_own": _means(cars, cfg.methods, False)}
-    tmp = run_dir / "instances" / "eval.json.tmp"
-    tmp.write_text(json.dumps(report, indent=1) + "\n")
-    tmp.replace(run_dir / "instances" / "eval.json")
+    atomic_write_text(run_dir / "instances" / "eval.json", json.dumps(report, indent=1) + "\n")
     return report
 
 

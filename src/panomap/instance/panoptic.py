@@ -8,7 +8,6 @@ stays); the completed car mesh takes their place.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.instance.box import CarBox
 from panomap.instance.extract import CAR_RAW
+from panomap.io.atomic import atomic_write
 from panomap.io.labels import to_train_ids, train_colors
 
 CAR_TRAIN_ID = int(to_train_ids(np.array([CAR_RAW]))[0])
@@ -94,9 +94,8 @@ def write_panoptic_ply(path: Path, mesh: PanopticMesh) -> int:
     f["vertex_indices"] = mesh.faces
     f["semantic"] = mesh.face_semantic
     f["instance"] = mesh.face_instance
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")]).write(str(tmp))
-    os.replace(tmp, path)
+    ply = PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")])
+    atomic_write(path, lambda tmp: ply.write(str(tmp)))
     return path.stat().st_size
 
 

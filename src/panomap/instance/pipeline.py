@@ -19,6 +19,7 @@ from panomap.errors import DataError
 from panomap.instance.extract import BoxLimits, CarObservation, extract_instances
 from panomap.instance.fit import FitSettings, fit_car
 from panomap.instance.panoptic import face_labels, merge_cars, write_panoptic_ply
+from panomap.io.atomic import atomic_write_text
 
 
 @dataclass
@@ -115,7 +116,5 @@ def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: i
     doc = {"prior": str(prior_path), "cars": records,
            "skipped_sparse": {str(k): v for k, v in summary.skipped_sparse.items()},
            "failed": failed, "min_points": cfg.min_points}
-    tmp = out_dir / "instances.json.tmp"
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(out_dir / "instances.json")
+    atomic_write_text(out_dir / "instances.json", json.dumps(doc, indent=1) + "\n")
     return summary

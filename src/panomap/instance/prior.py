@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from panomap.errors import ConfigError, DataError
+from panomap.io.atomic import atomic_write
 
 
 @dataclass(frozen=True)
@@ -96,9 +97,7 @@ class CarPrior:
         blob = {"format": "panomap-car-prior-1", "arch": asdict(self.arch), "decoder": state,
                 "latents": self.latents.detach().cpu().float(), "names": self.names,
                 "info": self.info}
-        tmp = path.with_name(path.name + ".tmp")
-        torch.save(blob, tmp)
-        tmp.replace(path)
+        atomic_write(path, lambda tmp: torch.save(blob, tmp))
 
     @classmethod
     def load(cls, path: Path, device: torch.device | str = "cpu") -> CarPrior:

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from panomap.io.atomic import atomic_write
+
 UNIT_EXTENT = 0.9
 # DeepSDF perturbs surface points with variances 0.0025 and 0.00025 in a unit sphere (radius 1);
 # our cube has half the radius, so the standard deviations are halved.
@@ -77,9 +79,7 @@ def sdf_samples(mesh, count: int, seed: int = 0) -> np.ndarray:
 
 
 def _save_atomic(path: Path, samples: np.ndarray) -> None:
-    tmp = path.with_name(path.stem + ".tmp.npy")
-    np.save(tmp, samples)
-    tmp.replace(path)
+    atomic_write(path, lambda tmp: np.save(tmp, samples), suffix=".npy")
 
 
 def _cached(path: Path, count: int) -> bool:

@@ -19,6 +19,7 @@ import torch
 
 from panomap.errors import ConfigError
 from panomap.instance.prior import CarPrior, PriorArch, SdfDecoder, clamped_l1, latent_penalty
+from panomap.io.atomic import atomic_write
 
 
 @dataclass
@@ -83,9 +84,7 @@ def _save(out, decoder, latents, names, opt, epoch, history, gen, cfg, elapsed_s
     state = {"optimizer": opt.state_dict(), "latents": latents.detach().clone(), "epoch": epoch,
              "history": history, "rng": gen.get_state(), "decoder": decoder.state_dict(),
              "elapsed_s": elapsed_s}
-    tmp = resume_path(out).with_suffix(".tmp")
-    torch.save(state, tmp)
-    tmp.replace(resume_path(out))
+    atomic_write(resume_path(out), lambda tmp: torch.save(state, tmp))
 
 
 def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTraining,

@@ -6,12 +6,12 @@ Vertices carry ``x y z`` (float32), ``red green blue`` (uchar, the SemanticKITTI
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from panomap.errors import DataError
+from panomap.io.atomic import atomic_write
 
 
 def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
@@ -32,9 +32,7 @@ def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
     f = np.empty(len(faces), dtype=[("vertex_indices", "i4", (3,))])
     f["vertex_indices"] = faces
     data = PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")])
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    data.write(str(tmp))
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: data.write(str(tmp)))
     return path.stat().st_size
 
 
