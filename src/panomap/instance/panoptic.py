@@ -18,6 +18,7 @@ from panomap.instance.box import CarBox
 from panomap.instance.extract import CAR_RAW
 from panomap.io.atomic import atomic_write
 from panomap.io.labels import to_train_ids, train_colors
+from panomap.mesh.ply import vertex_records
 
 CAR_TRAIN_ID = int(to_train_ids(np.array([CAR_RAW]))[0])
 
@@ -81,14 +82,7 @@ def write_panoptic_ply(path: Path, mesh: PanopticMesh) -> int:
     # A vertex takes the class of (one of) its faces so colour-per-vertex viewers show classes.
     v_sem = np.zeros(len(mesh.vertices), dtype=np.int64)
     v_sem[mesh.faces.reshape(-1)] = np.repeat(mesh.face_semantic, 3)
-    colors = train_colors(v_sem)
-    v = np.empty(len(mesh.vertices), dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"),
-                                            ("green", "u1"), ("blue", "u1"), ("semantic", "u1")])
-    for i, key in enumerate(("x", "y", "z")):
-        v[key] = mesh.vertices[:, i]
-    for i, key in enumerate(("red", "green", "blue")):
-        v[key] = colors[:, i]
-    v["semantic"] = v_sem
+    v = vertex_records(mesh.vertices, train_colors(v_sem), v_sem)
     f = np.empty(len(mesh.faces), dtype=[("vertex_indices", "i4", (3,)), ("semantic", "u1"),
                                          ("instance", "u4")])
     f["vertex_indices"] = mesh.faces

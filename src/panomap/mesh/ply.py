@@ -14,13 +14,8 @@ from panomap.errors import DataError
 from panomap.io.atomic import atomic_write
 
 
-def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
-                       colors: np.ndarray, semantic: np.ndarray) -> int:
-    """Write the mesh atomically; returns the file size in bytes."""
-    from plyfile import PlyData, PlyElement
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+def vertex_records(vertices: np.ndarray, colors: np.ndarray, semantic: np.ndarray) -> np.ndarray:
+    """The PLY vertex element: x y z (float32), red green blue and semantic (uchar)."""
     vdt = [("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"), ("green", "u1"),
            ("blue", "u1"), ("semantic", "u1")]
     v = np.empty(len(vertices), dtype=vdt)
@@ -29,6 +24,17 @@ def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
     for i, key in enumerate(("red", "green", "blue")):
         v[key] = colors[:, i]
     v["semantic"] = semantic
+    return v
+
+
+def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
+                       colors: np.ndarray, semantic: np.ndarray) -> int:
+    """Write the mesh atomically; returns the file size in bytes."""
+    from plyfile import PlyData, PlyElement
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    v = vertex_records(vertices, colors, semantic)
     f = np.empty(len(faces), dtype=[("vertex_indices", "i4", (3,))])
     f["vertex_indices"] = faces
     data = PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")])
