@@ -1,21 +1,25 @@
-# Two entry points: `make demo` and `make test`. Both set up .venv from the registries on a fresh machine.
+# Two entry points: `make demo` and `make test`. Both set up .venv from uv.lock on a fresh machine,
+# so every dependency (torch's CPU build included) has the version and hash the lock names.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# uv bootstraps itself from PyPI at this version; the lock then pins the one it keeps.
+UV_VERSION := 0.13.15
+UV := $(BIN)/uv
+EXTRAS ?= --extra dev
 
-.PHONY: demo test lint setup clean
+.PHONY: demo test lint setup lock lock-check clean
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml uv.lock
 	@# Open3D's import needs libusb; install it from Debian when it is missing.
 	@dpkg -s libusb-1.0-0 >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq libusb-1.0-0 >/dev/null; }
-	@test -d $(VENV) || $(PY) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
-	@# The CPU build of torch; a bare `torch` would pull a multi-GB CUDA build.
-	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[dev]'
+	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	@test -x $(UV) || $(BIN)/pip install -q "uv==$(UV_VERSION)"
+	@# --locked: refuse a lock that disagrees with pyproject.toml instead of quietly re-resolving.
+	$(UV) sync --locked $(EXTRAS) --python $(BIN)/python
 	@touch $(STAMP)
 
 demo: setup
@@ -28,5 +32,13 @@ test: setup
 lint: setup
 	$(BIN)/ruff check .
 
+# Refresh every pin to today's newest release that pyproject.toml's ranges admit, then run
+# `make test` to see whether upstream broke anything.
+lock: setup
+	$(UV) lock --upgrade
+
+lock-check: setup
+	$(UV) lock --check
+
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV)

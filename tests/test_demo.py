@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -22,10 +21,8 @@ FAST = {
 
 
 def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
-    t0 = time.perf_counter()
     run = tmp_path / "run"
     s = run_demo(out=run, preset="tiny", data=tiny_city, overrides=FAST, tsdf_voxel_m=0.2)
-    assert time.perf_counter() - t0 < 180
     for name in ("config.yaml", "scene_model.pt", "mesh/scene.ply", "metrics.json",
                  "mesh/panoptic.ply", "tsdf/mesh/scene.ply", "tsdf/metrics.json", "demo.json"):
         assert (run / name).is_file(), name

@@ -48,7 +48,8 @@ def test_short_trained_prior_reconstructs_a_training_car(samples, tmp_path) -> N
           for c in cars]
     # Unit-cube units: the car is 0.9 long, so 0.015 is about 7 cm on a 4.5 m car.
     # Two samplings of the same mesh are ~0.006 apart; the other two cars are >= 0.017 away.
-    assert cd[0] < 0.013
+    # manifold3d 4 tessellates the wheels a little differently (0.0130 vs 0.0125 with 3.5).
+    assert cd[0] < 0.015
     assert cd[0] < 0.6 * min(cd[1:])
 
 

@@ -77,9 +77,7 @@ def _profile_hull(xz: np.ndarray, half_width: float, chamfer: float):
 
 def _wheel(radius: float, width: float, x: float, y: float):
     """A tyre: a cylinder along y standing on the ground at (x, y)."""
-    from manifold3d import Manifold
-
-    tyre = Manifold.cylinder(width, radius, circular_segments=_WHEEL_SEGMENTS, center=True)
+    tyre = _cylinder(width, radius, _WHEEL_SEGMENTS)
     return tyre.rotate([90.0, 0.0, 0.0]).translate([x, y, radius])
 
 
@@ -125,18 +123,26 @@ def _assemble(p: dict[str, float], car_type: str):
     # joins each wheel pair through the body so the car is one connected solid.
     arch_w = tyre_w + 0.12
     arches = [
-        Manifold.cylinder(arch_w, r + 0.05, circular_segments=_WHEEL_SEGMENTS, center=True)
+        _cylinder(arch_w, r + 0.05, _WHEEL_SEGMENTS)
         .rotate([90.0, 0.0, 0.0]).translate([x, s * (W / 2.0 - arch_w / 2.0 + 0.06), r])
         for x in axles for s in (-1.0, 1.0)
     ]
     body = body - Manifold.batch_boolean(arches, _union_op())
     wheels = [_wheel(r, tyre_w, x, s * wheel_y) for x in axles for s in (-1.0, 1.0)]
     axle_pieces = [
-        Manifold.cylinder(2.0 * wheel_y, 0.07, circular_segments=12, center=True)
+        _cylinder(2.0 * wheel_y, 0.07, 12)
         .rotate([90.0, 0.0, 0.0]).translate([x, 0.0, r])
         for x in axles
     ]
     return Manifold.batch_boolean([body, cabin, *wheels, *axle_pieces], _union_op())
+
+
+def _cylinder(height: float, radius: float, segments: int):
+    """A centred z-cylinder. Positional arguments, because manifold3d 4 renamed the keyword
+    ``circular_segments`` to ``quality``; the positions are the same in 3.x and 4.x."""
+    from manifold3d import Manifold
+
+    return Manifold.cylinder(height, radius, -1.0, segments, True)
 
 
 def _union_op():
