@@ -7,7 +7,8 @@ STAMP := $(VENV)/.installed
 # uv bootstraps itself from PyPI at this version; the lock then pins the one it keeps.
 UV_VERSION := 0.13.15
 UV := $(BIN)/uv
-EXTRAS ?= --extra dev
+# The tests read bags, MCAP and sensor captures and run KISS-ICP, so they need these extras too.
+EXTRAS ?= --extra dev --extra ros --extra odometry --extra sensors
 
 .PHONY: demo test lint setup lock lock-check clean
 
