@@ -46,3 +46,26 @@ def test_cli_reports_a_missing_run_in_one_sentence(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "scene_model.pt" in err and "Traceback" not in err
+
+
+def test_a_failed_demo_leaves_no_empty_latest(tmp_path):
+    from panomap.errors import DataError
+
+    base = tmp_path / "results"
+    earlier = base / "earlier"
+    earlier.mkdir(parents=True)
+    (base / "latest").symlink_to("earlier")
+    with pytest.raises(DataError):
+        run_demo(preset="tiny", data=tmp_path / "no-such-data", base=base, render=False)
+    assert sorted(p.name for p in base.iterdir()) == ["earlier", "latest"]
+    assert (base / "latest").resolve() == earlier.resolve()
+
+
+def test_demo_resume_without_out_continues_latest(tmp_path):
+    from panomap.demo import resume_target
+
+    base = tmp_path / "results"
+    (base / "2026-12-16_10-00-00").mkdir(parents=True)
+    (base / "latest").symlink_to("2026-12-16_10-00-00")
+    assert resume_target(None, base) == (base / "2026-12-16_10-00-00").resolve()
+    assert resume_target(tmp_path / "x", base) == tmp_path / "x"

@@ -8,9 +8,11 @@ import numpy as np
 import torch
 
 from panomap.cli import main
+from panomap.config import config_from_dict
 from panomap.instance.panoptic import CAR_TRAIN_ID, read_panoptic_ply
 from panomap.io.labels import to_train_ids, train_colors
 from panomap.mesh.ply import write_semantic_ply
+from panomap.run import Run
 
 
 def _scene_mesh_from_ground_truth(gt_dir, out_path) -> tuple[int, int]:
@@ -28,17 +30,19 @@ def _scene_mesh_from_ground_truth(gt_dir, out_path) -> tuple[int, int]:
 
 
 def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
-    torch.set_num_threads(1)
-    run = tmp_path / "run"
+    # The run records its data and config, so `instances RUN` needs nothing else, and it runs
+    # with the run's train.num_threads, not torch's default.
+    fast = {"instance": {"fit_iterations": 5, "fit_max_points": 300, "grid_resolution": 32,
+                         "min_points": 100}, "train": {"num_threads": 1}}
+    run = Run.create(tmp_path / "run", config_from_dict(fast), data=tiny_city).root
     num_scene, num_car = _scene_mesh_from_ground_truth(tiny_city / "ground_truth",
                                                     run / "mesh" / "scene.ply")
-    cfg = tmp_path / "fast.yaml"
-    cfg.write_text("instance:\n  fit_iterations: 5\n  fit_max_points: 300\n"
-                   "  grid_resolution: 32\n  min_points: 100\n")
+    torch.set_num_threads(2)
     try:
-        main(["instances", str(run), "--data", str(tiny_city), "--config", str(cfg)])
+        main(["instances", str(run)])
     except SystemExit as err:
         assert err.code in (0, None)
+    assert torch.get_num_threads() == 1
     done = json.loads((run / "instances" / "instances.json").read_text())
     truth = {g["instance_id"]: g for g in
              json.loads((tiny_city / "ground_truth" / "instances.json").read_text())}
@@ -69,7 +73,7 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
         assert not np.any(inside), f"scene faces of car {iid} were not replaced"
     # eval-instances scores the completions (and the fast baselines) against the true meshes.
     try:
-        main(["eval-instances", str(run), "--gt", str(tiny_city / "ground_truth"),
+        main(["eval-instances", str(run),
               "--methods", "prior,poisson,bpa,scene", "--num-points", "3000", "--render"])
     except SystemExit as err:
         assert err.code in (0, None)

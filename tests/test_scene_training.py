@@ -92,7 +92,7 @@ def test_kill_and_resume_matches_an_uninterrupted_run(tmp_path):
     assert not (killed / "scene_model.pt").exists()
     stopped_at = torch.load(ckpt, weights_only=False)["next_keyframe"]
     assert 1 <= stopped_at < 5
-    subprocess.run([*PANOMAP, "map", str(data), "--resume", str(killed), "--device", "cpu",
+    subprocess.run([*PANOMAP, "map", str(data), "--out", str(killed), "--resume", "--device", "cpu",
                     "-q"], check=True, env=env, capture_output=True)
     a, b = quality(full), quality(killed)
     assert a["median_abs_sdf_m"] < 0.15
@@ -129,6 +129,6 @@ def test_resume_refuses_a_new_config(tmp_path):
 
     from panomap.cli import app
 
-    res = CliRunner().invoke(app, ["map", str(tmp_path), "--resume", str(tmp_path),
+    res = CliRunner().invoke(app, ["map", str(tmp_path), "--out", str(tmp_path), "--resume",
                                    "--config", "cpu"])
     assert res.exit_code != 0 and "--resume" in str(res.exception)

@@ -1,19 +1,34 @@
 """The ``panomap`` command line.
 
-Each concern registers its commands from its own module in ``panomap.commands``; heavy imports
-(torch, Open3D) happen inside the commands so that ``panomap --help`` stays instant.
-Bad input raises :class:`panomap.errors.PanomapError`; :func:`main` prints its one sentence and
-exits with status 2, without a traceback.
+Each command lives in its own module of ``panomap.commands`` (named after it) and registers
+itself with one line below; heavy imports (torch, Open3D) happen inside the commands so that
+``panomap --help`` stays instant. Commands parse, call the library (mostly :class:`panomap.Run`)
+and print. Bad input raises :class:`panomap.errors.PanomapError`; :func:`main` prints its one
+sentence and exits with status 2, without a traceback.
 """
 
 from __future__ import annotations
 
 import sys
+from typing import Annotated
 
 import typer
 from rich.console import Console
 
-from panomap.commands import data, demo, instances, mapping, meshing, scoring, simulate
+from panomap import __version__
+from panomap.commands import (
+    baseline,
+    config,
+    demo,
+    eval,
+    eval_instances,
+    info,
+    instances,
+    map,
+    mesh,
+    prior,
+    simulate,
+)
 from panomap.errors import PanomapError
 
 app = typer.Typer(
@@ -24,14 +39,57 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-for _module in (data, simulate, mapping, meshing, scoring, instances, demo):
-    _module.register(app)
+# One line per command module, in the order `panomap --help` lists them.
+info.register(app)
+config.register(app)
+simulate.register(app)
+map.register(app)
+mesh.register(app)
+eval.register(app)
+instances.register(app)
+eval_instances.register(app)
+prior.register(app)
+baseline.register(app)
+demo.register(app)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"panomap {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[bool, typer.Option(
+        "--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """City-scale continual neural semantic mapping from LiDAR."""
+
+
+def _drop_flag_metavars(cmd) -> None:
+    """typer labels every on/off flag ``<bool>`` in --help, as if it took a value; a flag shows
+    no value type here (the help text says what it switches). Duck-typed: typer brings its own
+    copy of click's classes."""
+    for param in [*cmd.params, cmd.get_help_option(cmd.context_class(cmd))]:
+        if getattr(param, "is_flag", False) and param.metavar is None:
+            param.metavar = ""
+    for sub in getattr(cmd, "commands", {}).values():
+        _drop_flag_metavars(sub)
+
+
+def command():
+    """The click command behind ``app``, as ``panomap`` runs it."""
+    cmd = typer.main.get_command(app)
+    _drop_flag_metavars(cmd)
+    return cmd
 
 
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     try:
-        app(args=argv, standalone_mode=True)
+        command()(args=argv, standalone_mode=True)
     except PanomapError as err:
         Console(stderr=True).print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
         sys.exit(2)

@@ -237,6 +237,28 @@ def with_overrides(cfg: Config, source: str, **sections: dict[str, Any]) -> Conf
     return config_from_dict(data, source)
 
 
+def with_assignments(cfg: Config, assignments: list[str] | tuple[str, ...],
+                     source: str = "--set") -> Config:
+    """A validated copy of ``cfg`` with ``section.key=value`` assignments applied.
+
+    Values are read as YAML scalars or lists (``8``, ``1e-3``, ``null``, ``true``, ``[0.1, 0.2]``),
+    so ``--set train.num_threads=2`` and ``--set mesh.mask_distance_m=null`` both work.
+    """
+    sections: dict[str, dict[str, Any]] = {}
+    for item in assignments:
+        key, sep, text = item.partition("=")
+        section, dot, field = key.strip().partition(".")
+        if not sep or not dot or not section or not field or "." in field:
+            raise ConfigError(f"{source} {item!r}: write section.key=value, e.g. "
+                              "train.num_threads=2.")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ConfigError(f"{source} {item!r}: the value is not valid YAML.") from None
+        sections.setdefault(section, {})[field] = value
+    return with_overrides(cfg, source, **sections) if sections else cfg
+
+
 def resolve_config_path(name_or_path: str | Path) -> Path:
     """A path as given, or a preset name from ``configs/`` (e.g. ``cpu`` or ``paper.yaml``)."""
     path = Path(name_or_path)

@@ -1,29 +1,37 @@
 """``panomap demo`` end to end: simulate -> map -> mesh -> eval -> cars completed by the prior
-(panoptic map) -> TSDF baseline -> table + PNGs.
+(panoptic map) -> TSDF baseline -> table + PNGs, each stage a step of one :class:`panomap.Run`.
 
-Every stage writes into one run folder (``results/<timestamp>/`` unless told otherwise):
-``data/`` (the simulated city), ``config.yaml``, ``scene_model.pt``, ``mesh/scene.ply``,
-``metrics.json``, ``instances/`` and ``mesh/panoptic.ply``, ``tsdf/`` (the baseline's mesh and
-metrics), ``render_*.png`` and ``demo.json``.
+Every stage writes into one run folder (``results/<timestamp>/`` unless told otherwise; see
+:mod:`panomap.run` for its layout), plus ``data/`` (the simulated city) and ``demo.json``.
 With ``resume`` the simulation, the mapping (from its checkpoint) and the TSDF baseline are
 not run again when their output exists; meshing, evaluation, instances and renders are.
 """
 
 from __future__ import annotations
 
-import json
+import os
+import shutil
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from rich.console import Console
 
-from panomap.config import Config, load_config, with_overrides
+from panomap.config import Config, load_config, with_assignments, with_overrides
+from panomap.errors import ConfigError
+from panomap.run import RESULTS, Run, point_latest
+
+# The city presets the demo is sized for; `city` (1 km, 3000 scans, ~7 GB) is for `simulate`.
+DEMO_PRESETS = ("tiny", "small")
 
 
-def merged_config(name: str, overrides: dict[str, Any] | None) -> Config:
-    """A preset with some fields replaced, e.g. ``{"train": {"final_iterations": 20}}``."""
-    return with_overrides(load_config(name), f"{name} + demo overrides", **(overrides or {}))
+def merged_config(name: str, overrides: dict[str, Any] | None,
+                  sets: list[str] | None = None) -> Config:
+    """A preset with some fields replaced, e.g. ``{"train": {"final_iterations": 20}}``, then
+    the ``section.key=value`` assignments of ``--set``."""
+    cfg = with_overrides(load_config(name), f"{name} + demo overrides", **(overrides or {}))
+    return with_assignments(cfg, sets or [])
 
 
 def _stage(con: Console, name: str) -> float:
@@ -31,12 +39,42 @@ def _stage(con: Console, name: str) -> float:
     return time.perf_counter()
 
 
-def _simulate(data: Path | None, run_dir: Path, preset: str, seed: int, con: Console) -> Path:
+def resume_target(out: Path | None, base: Path = RESULTS) -> Path:
+    """The run a ``--resume`` continues: ``out``, else the one ``results/latest`` points at."""
+    if out is not None:
+        return Path(out)
+    latest = base / "latest"
+    if not latest.is_dir():
+        raise ConfigError(f"--resume without --out continues {latest}, which does not exist; "
+                          "name the run folder with --out.")
+    return latest.resolve()
+
+
+@contextmanager
+def _latest_on_failure_kept_honest(run: Run, fresh: bool, base: Path):
+    """A fresh demo points results/latest at its folder at once (so ``--resume`` finds a crashed
+    run); if it fails before writing anything, the empty folder goes and latest points back."""
+    link = base / "latest"
+    before = os.readlink(link) if link.is_symlink() else None
+    if fresh:
+        point_latest(run.root)
+    try:
+        yield
+    except BaseException:
+        if fresh and not run.holds_results() and not run.sim_data.exists():
+            shutil.rmtree(run.root, ignore_errors=True)
+            link.unlink(missing_ok=True)
+            if before is not None:
+                os.symlink(before, link)
+        raise
+
+
+def _simulate(run: Run, data: Path | None, preset: str, seed: int, con: Console) -> Path:
     from panomap.sim import simulate
 
     if data is not None:
         return Path(data)
-    data = run_dir / "data"
+    data = run.sim_data
     if not (data / "ground_truth" / "points.ply").is_file():
         t0 = _stage(con, f"simulate '{preset}' (seed {seed})")
         simulate(preset, seed, data, progress=True)
@@ -44,34 +82,17 @@ def _simulate(data: Path | None, run_dir: Path, preset: str, seed: int, con: Con
     return data
 
 
-def _map(data: Path, run_dir: Path, cfg: Config, resume: bool, con: Console) -> float:
-    from panomap.device import pick_device
-    from panomap.io import open_dataset
-    from panomap.runs import write_resolved_config
-    from panomap.scene.checkpoint import CHECKPOINT_NAME
-    from panomap.scene.trainer import Trainer
-
-    summary_path = run_dir / "map_summary.json"
-    if resume and summary_path.is_file() and (run_dir / "scene_model.pt").is_file():
-        return float(json.loads(summary_path.read_text()).get("wall_s", 0.0))
-    t0 = _stage(con, "map (panomap)")
-    write_resolved_config(run_dir, cfg)
-    trainer = Trainer(cfg, open_dataset(data), run_dir, pick_device(cfg.train.device))
-    if resume and (run_dir / CHECKPOINT_NAME).is_file():
-        trainer.load_checkpoint(run_dir / CHECKPOINT_NAME)
-    summary = trainer.run(progress=True)
-    summary["wall_s"] = time.perf_counter() - t0
-    summary_path.write_text(json.dumps(summary, indent=2, default=float))
-    return summary["wall_s"]
+def _map(run: Run, resume: bool, con: Console) -> float:
+    if resume and run.map_summary.is_file() and run.scene_model.is_file():
+        return float(run.read_json(run.map_summary).get("wall_s", 0.0))
+    _stage(con, "map (panomap)")
+    return run.train(resume=resume)["wall_s"]
 
 
-def _panoptic(data: Path, run_dir: Path, cfg: Config, con: Console) -> dict:
+def _panoptic(run: Run, cfg: Config, con: Console) -> dict:
     """Complete the parked cars with the shipped prior and write ``mesh/panoptic.ply``."""
-    from panomap.instance.pipeline import run_instances
-    from panomap.io import open_dataset
-
     t0 = _stage(con, "instances: complete cars with the category prior")
-    s = run_instances(run_dir, open_dataset(data), cfg.instance, cfg.sampling.keyframe_every)
+    s = run.complete_instances()
     out = {"completed": len(s.completed), "skipped_sparse": len(s.skipped_sparse),
            "failed": len(s.failed), "panoptic": str(s.panoptic_path),
            "time_s": time.perf_counter() - t0}
@@ -80,57 +101,79 @@ def _panoptic(data: Path, run_dir: Path, cfg: Config, con: Console) -> dict:
     return out
 
 
+def _tsdf(run: Run, voxel_m: float, resume: bool, con: Console) -> dict:
+    tsdf = run.baseline("tsdf")
+    if resume and tsdf.metrics.is_file():
+        return tsdf.read_json(tsdf.metrics)
+    _stage(con, f"TSDF baseline at {voxel_m:g} m")
+    return run.tsdf_baseline(voxel_m, out=tsdf)
+
+
+def _render(run: Run, preset: str, voxel_m: float, con: Console) -> dict:
+    from panomap.viz.render import render_ply
+
+    _stage(con, "render")
+    out = {}
+    with con.status("rendering the panomap and TSDF meshes"):
+        out["panomap"] = str(render_ply(run.mesh_path, run.render_path("panomap"),
+                                        f"panomap ({preset} city)"))
+        out["tsdf"] = str(render_ply(run.baseline("tsdf").mesh_path, run.render_path("tsdf"),
+                                     f"TSDF {voxel_m:g} m ({preset} city)"))
+    return out
+
+
 def run_demo(out: Path | None = None, preset: str = "small", seed: int = 0,
              config: str = "cpu", tsdf_voxel_m: float = 0.1, data: Path | None = None,
              overrides: dict[str, Any] | None = None, resume: bool = False,
-             render: bool = True, instances: bool = True) -> dict:
+             render: bool = True, instances: bool = True, base: Path = RESULTS,
+             sets: list[str] | None = None) -> dict:
     """Run the whole demo; returns {"panomap": metrics, "tsdf": metrics, ...}."""
-    from panomap.baseline.run import run_tsdf_baseline
-    from panomap.commands.meshing import mesh_run, mesh_summary
-    from panomap.commands.scoring import evaluate_run, print_results
-    from panomap.runs import new_run_dir
-
+    if preset not in DEMO_PRESETS:
+        raise ConfigError(f"the demo runs the {' or '.join(DEMO_PRESETS)} city, not '{preset}'; "
+                          f"simulate larger cities with `panomap simulate --preset {preset}`.")
     con = Console()
     t_all = time.perf_counter()
-    run_dir = new_run_dir(out)
-    cfg = merged_config(config, overrides)
-    data = _simulate(data, run_dir, preset, seed, con)
-    map_s = _map(data, run_dir, cfg, resume, con)
+    if resume:
+        run = Run.open(resume_target(out, base))
+        cfg = run.config if run.config_path.is_file() else merged_config(config, overrides, sets)
+        run.write_config(cfg)
+    else:
+        cfg = merged_config(config, overrides, sets)
+        run = Run.create(out, cfg, base=base, latest=False)
+    with _latest_on_failure_kept_honest(run, fresh=out is None and not resume, base=base):
+        return _stages(run, cfg, data, preset, seed, config, overrides, tsdf_voxel_m, resume,
+                       render, instances, con, t_all)
+
+
+def _stages(run: Run, cfg: Config, data, preset, seed, config, overrides, tsdf_voxel_m, resume,
+            render, instances, con: Console, t_all: float) -> dict:
+    from panomap.eval.table import print_results
+    from panomap.mesh.scene_mesh import summary_table
+
+    data = _simulate(run, data, preset, seed, con)
+    run.record_data(data)
+    map_s = _map(run, resume, con)
 
     t0 = _stage(con, f"mesh at {cfg.mesh.resolution_m:g} m")
-    sm = mesh_run(run_dir, cfg.mesh)
-    con.print(mesh_summary(sm))
+    sm = run.mesh()
+    con.print(summary_table(sm))
     mesh_s = time.perf_counter() - t0
 
     _stage(con, "evaluate panomap")
-    ours = evaluate_run(run_dir, data / "ground_truth", cfg.eval)
+    with con.status("evaluating the mesh and the semantic head against the ground truth"):
+        ours = run.evaluate()
     ours |= {"time_s": map_s + mesh_s, "map_s": map_s, "mesh_s": mesh_s}
-    panoptic = _panoptic(data, run_dir, cfg, con) if instances else None
+    panoptic = _panoptic(run, cfg, con) if instances else None
+    tsdf = _tsdf(run, tsdf_voxel_m, resume, con)
+    renders = _render(run, preset, tsdf_voxel_m, con) if render else {}
 
-    tsdf_dir = run_dir / "tsdf"
-    if resume and (tsdf_dir / "metrics.json").is_file():
-        tsdf = json.loads((tsdf_dir / "metrics.json").read_text())
-    else:
-        _stage(con, f"TSDF baseline at {tsdf_voxel_m:g} m")
-        tsdf = run_tsdf_baseline(data, "00", cfg, tsdf_voxel_m, tsdf_dir, data / "ground_truth")
-
-    renders = {}
-    if render:
-        from panomap.viz.render import render_ply
-
-        _stage(con, "render")
-        renders["panomap"] = str(render_ply(sm.path, run_dir / "render_panomap.png",
-                                            f"panomap ({preset} city)"))
-        renders["tsdf"] = str(render_ply(tsdf_dir / "mesh" / "scene.ply",
-                                         run_dir / "render_tsdf.png",
-                                         f"TSDF {tsdf_voxel_m:g} m ({preset} city)"))
     results = {"panomap": ours, "tsdf": tsdf}
     ratio = tsdf["memory"]["map_bytes"] / max(ours["memory"]["map_bytes"], 1)
-    summary = {"run_dir": str(run_dir), "data": str(data), "preset": preset, "seed": seed,
+    summary = {"run_dir": str(run.root), "data": str(data), "preset": preset, "seed": seed,
                "config": config, "overrides": overrides or {}, "tsdf_voxel_m": tsdf_voxel_m,
                "memory_ratio_tsdf_over_panomap": ratio, "renders": renders, "instances": panoptic,
                "total_s": time.perf_counter() - t_all, **results}
-    (run_dir / "demo.json").write_text(json.dumps(summary, indent=2, default=float))
+    run.write_json(run.demo_json, summary)
     _stage(con, "result")
     print_results(results, f"panomap vs TSDF on the '{preset}' city")
     near = (ours.get("semantic_nearest_map_point") or {}).get("miou")
@@ -138,5 +181,5 @@ def run_demo(out: Path | None = None, preset: str = "small", seed: int = 0,
         con.print(f"panomap mIoU by the nearest labelled map point (the paper's colouring rule) "
                   f"instead of the semantic head: {100 * near:.2f} %")
     con.print(f"map memory: TSDF / panomap = {ratio:.0f}x; total {summary['total_s']:.0f} s; "
-              f"results in {run_dir}")
+              f"results in {run.root}")
     return summary

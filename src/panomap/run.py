@@ -1,41 +1,294 @@
-"""Timestamped run folders that hold the resolved config next to the results."""
+"""A run folder and the stages that fill it: ``Run``.
+
+This is the one place that names the files of a run folder::
+
+    RUN/config.yaml          the resolved config that produced the run (every field)
+    RUN/run.json             the data it was made from (path, sequence, dataloader), version
+    RUN/checkpoint.pt        the resumable training state
+    RUN/scene_model.pt       the trained scene map (panomap.scene.SceneMap.load)
+    RUN/map_summary.json     what training did (keyframes, iterations, time, memory)
+    RUN/mesh/scene.ply       the semantic mesh;  RUN/mesh/panoptic.ply  with the completed cars
+    RUN/metrics.json         the evaluation against the ground truth
+    RUN/instances/           the completed cars (see panomap.instance.pipeline)
+    RUN/tsdf/                the TSDF baseline, itself laid out as a run (mesh/, metrics.json)
+    RUN/render_<name>.png    pictures
+
+A Python user does what the commands do in a few lines::
+
+    from panomap import Run
+    run = Run.create("runs/small", data="small-city")
+    run.train()
+    run.mesh()
+    print(run.evaluate()["paper"]["fscore"])
+"""
 
 from __future__ import annotations
 
+import json
 import os
+import time
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
-from panomap.config import Config, dump_config
+from panomap.config import Config, dump_config, load_config
+from panomap.errors import DataError
+from panomap.io.atomic import atomic_write_text
 
-
-def new_run_dir(out: Path | None, base: Path = Path("results")) -> Path:
-    """``out`` if given, else ``results/<timestamp>/``; also points ``results/latest`` at it.
-
-    Two runs started in the same second get ``<timestamp>_2`` and so on, never one shared folder.
-    """
-    if out is None:
-        stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-        base.mkdir(parents=True, exist_ok=True)
-        out, n = base / stamp, 1
-        while True:
-            try:
-                out.mkdir()
-                break
-            except FileExistsError:
-                n += 1
-                out = base / f"{stamp}_{n}"
-        # Swap the link in one step, so a reader never finds results/latest missing.
-        tmp = base / f".latest.{os.getpid()}"
-        tmp.unlink(missing_ok=True)
-        os.symlink(out.name, tmp)
-        os.replace(tmp, base / "latest")
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+RESULTS = Path("results")
 
 
-def write_resolved_config(run_dir: Path, cfg: Config) -> Path:
-    """Write ``run_dir/config.yaml``: every field, defaults included, so the run can be repeated."""
-    path = run_dir / "config.yaml"
-    dump_config(cfg, path)
-    return path
+class Run:
+    """A run folder: its layout, its config, its data source and its stages."""
+
+    def __init__(self, root: str | Path):
+        from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME
+
+        self.root = Path(root)
+        self.config_path = self.root / "config.yaml"
+        self.run_json = self.root / "run.json"
+        self.checkpoint = self.root / CHECKPOINT_NAME
+        self.scene_model = self.root / SCENE_MODEL_NAME
+        self.map_summary = self.root / "map_summary.json"
+        self.mesh_path = self.root / "mesh" / "scene.ply"
+        self.panoptic_path = self.root / "mesh" / "panoptic.ply"
+        self.metrics = self.root / "metrics.json"
+        self.instances_dir = self.root / "instances"
+        self.demo_json = self.root / "demo.json"
+        self.sim_data = self.root / "data"  # where `panomap demo` simulates its city
+
+    def __repr__(self) -> str:
+        return f"Run({str(self.root)!r})"
+
+    def render_path(self, name: str) -> Path:
+        return self.root / f"render_{name}.png"
+
+    def baseline(self, name: str) -> Run:
+        """A baseline's folder inside this run, laid out like one (mesh/, metrics.json)."""
+        return Run(self.root / name)
+
+    # --- making and opening --------------------------------------------------------------------
+    @classmethod
+    def create(cls, out: str | Path | None = None, config: Config | None = None,
+               data: str | Path | None = None, sequence: str = "00",
+               dataloader: str | None = None, overwrite: bool = False,
+               base: Path = RESULTS, latest: bool = True, prefix: str = "") -> Run:
+        """A new run in ``out`` (default ``results/<timestamp>/``, which ``results/latest`` then
+        points at unless not ``latest``), with its config and data source recorded.
+
+        A folder that already holds a run is refused unless ``overwrite``: training into it would
+        leave the old mesh, metrics and instances next to a new model.
+        """
+        run = cls(out if out is not None else _timestamped(base, prefix))
+        if run.holds_results() and not overwrite:
+            raise DataError(f"{run.root}: already holds a run; pass --overwrite to replace it, "
+                            "or --resume to continue it.")
+        if overwrite:
+            run.clear()
+        run.root.mkdir(parents=True, exist_ok=True)
+        run.write_config(config if config is not None else load_config())
+        if data is not None:
+            run.record_data(data, sequence, dataloader)
+        if out is None and latest:
+            point_latest(run.root)
+        return run
+
+    @classmethod
+    def open(cls, root: str | Path) -> Run:
+        run = cls(root)
+        if not run.root.is_dir():
+            raise DataError(f"{run.root}: run folder does not exist.")
+        return run
+
+    def holds_results(self) -> bool:
+        return self.root.is_dir() and any(
+            p.exists() for p in (self.scene_model, self.checkpoint, self.mesh_path, self.metrics,
+                                 self.instances_dir))
+
+    def clear(self) -> None:
+        """Remove what a previous run left (its model, meshes, metrics, instances, baselines)."""
+        import shutil
+
+        for p in (self.checkpoint, self.scene_model, self.map_summary, self.metrics,
+                  self.demo_json, self.run_json):
+            p.unlink(missing_ok=True)
+        for d in (self.root / "mesh", self.instances_dir, self.root / "tsdf"):
+            shutil.rmtree(d, ignore_errors=True)
+        for png in self.root.glob("render_*.png"):
+            png.unlink()
+
+    # --- config and data source ----------------------------------------------------------------
+    @property
+    def config(self) -> Config:
+        """RUN/config.yaml if the run has one, else the defaults."""
+        return load_config(self.config_path) if self.config_path.is_file() else Config()
+
+    def write_config(self, cfg: Config) -> Path:
+        dump_config(cfg, self.config_path)
+        return self.config_path
+
+    def record_data(self, data: str | Path, sequence: str = "00",
+                    dataloader: str | None = None) -> None:
+        from panomap import __version__
+
+        info = self.read_json(self.run_json) if self.run_json.is_file() else {}
+        info |= {"data": str(Path(data).resolve()), "sequence": sequence,
+                 "dataloader": dataloader, "panomap_version": __version__}
+        info.setdefault("created", datetime.now().isoformat(timespec="seconds"))
+        self.write_json(self.run_json, info)
+
+    @property
+    def data_path(self) -> Path | None:
+        """The dataset the run was made from, or None if it was not recorded."""
+        if not self.run_json.is_file():
+            return None
+        return Path(self.read_json(self.run_json)["data"])
+
+    def dataset(self, data: str | Path | None = None):
+        """The run's dataset (``data`` overrides the recorded path)."""
+        from panomap.io import open_dataset
+
+        info = self.read_json(self.run_json) if self.run_json.is_file() else {}
+        if data is None:
+            if "data" not in info:
+                raise DataError(f"{self.run_json}: does not exist, so the run does not say which "
+                                "data it was made from; pass the data path.")
+            data = info["data"]
+        return open_dataset(data, sequence=info.get("sequence", "00"),
+                            dataloader=info.get("dataloader"))
+
+    def ground_truth(self, gt: str | Path | None = None) -> Path:
+        """``gt`` if given, else DATA/ground_truth of the recorded data."""
+        if gt is not None:
+            return Path(gt)
+        data = self.data_path
+        if data is None or not (data / "ground_truth").is_dir():
+            where = "the run records no data" if data is None else f"{data} has no ground_truth/"
+            raise DataError(f"{self.root}: {where}, so there is nothing to evaluate against; "
+                            "pass --gt.")
+        return data / "ground_truth"
+
+    # --- JSON ----------------------------------------------------------------------------------
+    @staticmethod
+    def write_json(path: Path, data: Any) -> Path:
+        return atomic_write_text(Path(path), json.dumps(data, indent=2, default=float) + "\n")
+
+    @staticmethod
+    def read_json(path: Path) -> Any:
+        try:
+            return json.loads(Path(path).read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise DataError(f"{path}: cannot be read as JSON ({err}).") from None
+
+    # --- stages ---------------------------------------------------------------------------------
+    def require_model(self) -> None:
+        if not self.scene_model.is_file():
+            raise DataError(f"{self.root}: has no {self.scene_model.name}; train it first with "
+                            "`panomap map`.")
+
+    def train(self, dataset=None, device: str | None = None, resume: bool = False,
+              progress: bool = True) -> dict:
+        """Train the scene model (from the checkpoint when ``resume``); writes map_summary.json."""
+        from panomap.device import pick_device
+        from panomap.scene.trainer import Trainer
+
+        cfg = self.config
+        dev = pick_device(device or cfg.train.device)
+        trainer = Trainer(cfg, dataset if dataset is not None else self.dataset(), self.root, dev)
+        if resume and self.checkpoint.is_file():
+            trainer.load_checkpoint(self.checkpoint)
+        t0 = time.perf_counter()
+        summary = trainer.run(progress=progress)
+        summary["wall_s"] = time.perf_counter() - t0
+        summary["device"] = str(dev)
+        self.write_json(self.map_summary, summary)
+        return summary
+
+    def mesh(self, mesh_cfg=None, device: str | None = None, progress: bool = True):
+        """Write RUN/mesh/scene.ply; returns the :class:`panomap.mesh.scene_mesh.SceneMesh`."""
+        from panomap.mesh.scene_mesh import mesh_scene
+
+        self.require_model()
+        cfg = mesh_cfg if mesh_cfg is not None else self.config.mesh
+        return mesh_scene(self._scene(device), cfg, self.mesh_path, progress=progress)
+
+    def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
+                 device: str | None = None) -> dict:
+        """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json."""
+        from panomap.eval.scene import evaluate_scene
+
+        self.require_model()
+        if not self.mesh_path.is_file():
+            raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
+                            "first.")
+        cfg = eval_cfg if eval_cfg is not None else self.config.eval
+        out = evaluate_scene(self._scene(device), self.scene_model, self.mesh_path,
+                             self.ground_truth(gt), cfg)
+        self.write_json(self.metrics, out)
+        return out
+
+    def complete_instances(self, dataset=None, cfg: Config | None = None, cars=None,
+                           progress: bool = True):
+        """Complete the cars with the category prior; writes instances/ and mesh/panoptic.ply.
+
+        Uses ``cfg`` (default the run's config): its instance section, its keyframes and its
+        ``train.num_threads``, so the fits run with the threads training had.
+        """
+        from panomap.instance.pipeline import run_instances
+
+        cfg = cfg if cfg is not None else self.config
+        if cfg.train.num_threads:
+            import torch
+
+            torch.set_num_threads(cfg.train.num_threads)
+        return run_instances(self.root, dataset if dataset is not None else self.dataset(),
+                             cfg.instance, cfg.sampling.keyframe_every, cars=cars,
+                             progress=progress)
+
+    def tsdf_baseline(self, voxel_m: float = 0.1, gt: str | Path | None = None,
+                      out: Run | None = None, progress: bool = True) -> dict | None:
+        """Fuse the run's data with the TSDF baseline into ``out`` (default RUN/tsdf/) and score
+        it when a ground truth is known; returns its metrics (None without a ground truth)."""
+        from panomap.baseline.run import run_tsdf_baseline
+
+        out = out if out is not None else self.baseline("tsdf")
+        try:
+            gt_dir = self.ground_truth(gt)
+        except DataError:
+            gt_dir = None
+        metrics = run_tsdf_baseline(self.dataset(), self.config, voxel_m, out.mesh_path,
+                                    gt_dir, progress=progress)
+        if metrics is not None:
+            out.write_json(out.metrics, metrics)
+        return metrics
+
+    def _scene(self, device: str | None):
+        from panomap.device import pick_device
+        from panomap.scene import SceneMap
+
+        return SceneMap.load(self.root, pick_device(device or self.config.train.device))
+
+
+def _timestamped(base: Path, prefix: str = "") -> Path:
+    """``base/<prefix><timestamp>``, created; two runs started in the same second get ``_2`` and
+    so on, never one shared folder."""
+    stamp = prefix + datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    base.mkdir(parents=True, exist_ok=True)
+    out, n = base / stamp, 1
+    while True:
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            n += 1
+            out = base / f"{stamp}_{n}"
+
+
+def point_latest(run_dir: Path) -> None:
+    """Point ``results/latest`` (next to ``run_dir``) at it, in one step, so a reader never finds
+    the link missing."""
+    base = run_dir.parent
+    tmp = base / f".latest.{os.getpid()}"
+    tmp.unlink(missing_ok=True)
+    os.symlink(run_dir.name, tmp)
+    os.replace(tmp, base / "latest")

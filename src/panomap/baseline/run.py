@@ -14,21 +14,18 @@ from panomap.mesh.colour import label_colors, nearest_labels
 from panomap.mesh.ply import write_semantic_ply
 
 
-def run_tsdf_baseline(data: Path, sequence: str, cfg: Config, voxel_m: float, out_dir: Path,
+def run_tsdf_baseline(dataset, cfg: Config, voxel_m: float, mesh_path: Path,
                       gt_dir: Path | None, progress: bool = True) -> dict | None:
-    """Write OUT/mesh/scene.ply (and OUT/metrics.json when ``gt_dir`` is given)."""
-    from panomap.eval.evaluate import evaluate_map, write_json
+    """Write the baseline's mesh to ``mesh_path``; return its metrics when ``gt_dir`` is given."""
+    from panomap.eval.evaluate import evaluate_map
     from panomap.eval.ground_truth import load_gt_points
-    from panomap.io import open_dataset
 
     t0 = time.perf_counter()
-    ds = open_dataset(data, sequence=sequence)
-    res = run_tsdf(ds, cfg.data, cfg.sampling.keyframe_every, voxel_m, progress=progress)
+    res = run_tsdf(dataset, cfg.data, cfg.sampling.keyframe_every, voxel_m, progress=progress)
     labels = (nearest_labels(res.vertices, res.label_xyz, res.label_ids)
               if len(res.vertices) and len(res.label_xyz) else np.zeros(len(res.vertices),
                                                                         np.uint8))
-    size = write_semantic_ply(out_dir / "mesh" / "scene.ply", res.vertices, res.faces,
-                              label_colors(labels), labels)
+    size = write_semantic_ply(mesh_path, res.vertices, res.faces, label_colors(labels), labels)
     build_s = time.perf_counter() - t0
     Console().print(f"TSDF: {res.num_keyframes} keyframes, {res.num_blocks:,} blocks of "
                     f"{res.block_bytes:,} B = {res.memory_bytes / 1e6:.1f} MB, "
@@ -47,6 +44,4 @@ def run_tsdf_baseline(data: Path, sequence: str, cfg: Config, voxel_m: float, ou
             return np.zeros(len(x), np.uint8)
     out = evaluate_map(res.vertices, res.faces, gt_xyz, gt_ids, label_fn, cfg.eval, memory,
                        "label of the nearest TSDF mesh vertex (nearest integrated point)")
-    out |= {"method": "tsdf", "time_s": build_s, "num_keyframes": res.num_keyframes}
-    write_json(out_dir / "metrics.json", out)
-    return out
+    return out | {"method": "tsdf", "time_s": build_s, "num_keyframes": res.num_keyframes}

@@ -1,4 +1,4 @@
-"""``panomap info`` and ``panomap config``: look at data and configs."""
+"""``panomap info PATH``: what a dataset holds (scans, labels, trajectory, classes)."""
 
 from __future__ import annotations
 
@@ -8,27 +8,6 @@ from typing import Annotated
 import typer
 from rich.console import Console
 from rich.table import Table
-
-config_app = typer.Typer(help="Show or write configs.", no_args_is_help=True)
-
-
-@config_app.command("dump")
-def config_dump(
-    out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write here instead of printing.")
-    ] = None,
-    config: Annotated[
-        str | None, typer.Option("--config", "-c", help="A preset name or YAML path.")
-    ] = None,
-) -> None:
-    """Write the resolved config (the defaults unless --config is given) as YAML."""
-    from panomap.config import dump_config, load_config
-
-    text = dump_config(load_config(config), out)
-    if out is None:
-        typer.echo(text, nl=False)
-    else:
-        Console().print(f"wrote {out}")
 
 
 def info(
@@ -102,4 +81,3 @@ def _bounds(lo, hi) -> str:
 
 def register(app: typer.Typer) -> None:
     app.command("info")(info)
-    app.add_typer(config_app, name="config")

@@ -2,74 +2,66 @@
 
 from __future__ import annotations
 
-import json
-import time
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from panomap.commands import options
+
 
 def map_command(
     data: Annotated[Path, typer.Argument(help="A SemanticKITTI root or a folder of scans.")],
     sequence: Annotated[str, typer.Option("--sequence", "-s", help="Sequence to map.")] = "00",
-    config: Annotated[
-        str | None, typer.Option("--config", "-c", help="A preset name (cpu, paper) or YAML path.")
-    ] = None,
+    config: options.Config = None,
+    sets: options.Set = None,
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="Run folder (default results/<time>/).")
     ] = None,
     resume: Annotated[
-        Path | None, typer.Option("--resume", help="Continue the run in this folder.")
-    ] = None,
-    device: Annotated[
-        str | None, typer.Option("--device", help="auto, cpu or cuda (default: the config's).")
-    ] = None,
+        bool, typer.Option("--resume", help="Continue the run in --out from its checkpoint.")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace the run already in --out.")
+    ] = False,
+    device: options.Device = None,
     dataloader: Annotated[
-        str | None, typer.Option("--dataloader", "-d", help="Force a format.")
+        str | None, typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti or "
+                                 "folder (default: told from the path).")
     ] = None,
     max_scans: Annotated[
         int | None, typer.Option("--max-scans", min=1, help="Map only the first N scans.")
     ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    quiet: options.Quiet = False,
 ) -> None:
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
-    The run folder gets config.yaml, checkpoint.pt (resumable with --resume) and scene_model.pt
-    (for panomap.scene.SceneMap.load).
+    The run folder gets config.yaml, run.json (the data path), checkpoint.pt (resumable with
+    --resume) and scene_model.pt (for panomap.scene.SceneMap.load). Without --config the cpu
+    preset is used (`panomap config dump` shows it).
     """
-    from panomap.config import load_config
-    from panomap.device import pick_device
     from panomap.errors import ConfigError
     from panomap.io import open_dataset
-    from panomap.io.atomic import atomic_write_text
-    from panomap.runs import new_run_dir, write_resolved_config
-    from panomap.scene.checkpoint import CHECKPOINT_NAME
-    from panomap.scene.trainer import Trainer
+    from panomap.run import Run
 
-    if resume is not None:
-        if config is not None or out is not None or max_scans is not None:
-            raise ConfigError("--resume continues a run with its own config.yaml and folder; "
-                              "drop --config, --out and --max-scans.")
-        cfg = load_config(resume / "config.yaml")
-        run_dir = resume
+    if resume and out is None:
+        raise ConfigError("--resume continues the run in --out; name it with --out RUN.")
+    if resume and (config is not None or sets or max_scans is not None or overwrite):
+        raise ConfigError("--resume continues a run with its own config.yaml; drop --config, "
+                          "--set, --max-scans and --overwrite.")
+    cfg = None if resume else options.resolve(config, sets)  # bad options fail before any work
+    dataset = open_dataset(data, sequence=sequence, dataloader=dataloader)
+    if cfg is None:
+        run = Run.open(out)
+        if not run.config_path.is_file():
+            raise ConfigError(f"{run.config_path}: does not exist, so there is no run to resume.")
+        run.record_data(data, sequence, dataloader)
     else:
-        cfg = load_config(config or "cpu")
         if max_scans is not None:
             cfg.data.max_scans = max_scans
-        run_dir = new_run_dir(out)
-        write_resolved_config(run_dir, cfg)
-    dev = pick_device(device or cfg.train.device)
-    dataset = open_dataset(data, sequence=sequence, dataloader=dataloader)
-    trainer = Trainer(cfg, dataset, run_dir, dev)
-    if resume is not None:
-        trainer.load_checkpoint(resume / CHECKPOINT_NAME)
-    t0 = time.perf_counter()
-    summary = trainer.run(progress=not quiet)
-    summary["wall_s"] = time.perf_counter() - t0
-    summary["device"] = str(dev)
-    atomic_write_text(run_dir / "map_summary.json", json.dumps(summary, indent=2, default=float))
-    _print_summary(run_dir, summary)
+        run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite)
+    summary = run.train(dataset, device=device, resume=resume, progress=not quiet)
+    _print_summary(run.root, summary)
 
 
 def _print_summary(run_dir: Path, s: dict) -> None:

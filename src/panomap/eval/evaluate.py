@@ -5,16 +5,13 @@ The same function scores every method, so the rows of the side-by-side table are
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
 from panomap.config import EvalConfig
 from panomap.eval.protocols import paper_protocol, prbonn_protocol
 from panomap.eval.semantic import miou
-from panomap.io.atomic import atomic_write_text
 
 LabelFn = Callable[[np.ndarray], np.ndarray]
 
@@ -50,8 +47,3 @@ def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
     out["semantic"] = sem
     out["memory"] = memory
     return out
-
-
-def write_json(path: Path, data: dict) -> None:
-    """Write ``data`` atomically as indented JSON."""
-    atomic_write_text(Path(path), json.dumps(data, indent=2, sort_keys=False))

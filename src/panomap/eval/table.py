@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rich.console import Console
 from rich.table import Table
 
 
@@ -80,3 +81,11 @@ def per_class_table(results: dict[str, dict]) -> Table:
         table.add_row(c, *[_pct((m.get("semantic") or {}).get("per_class", {}).get(c))
                            for m in results.values()])
     return table
+
+
+def print_results(results: dict[str, dict], title: str) -> None:
+    """The comparison, PRBonn and per-class tables, at least 110 columns wide (they need ~105)."""
+    con = Console(width=max(Console().width, 110))
+    con.print(comparison_table(results, title))
+    con.print(prbonn_table(results))
+    con.print(per_class_table(results))

@@ -67,3 +67,24 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
         sm.file_bytes = write_semantic_ply(sm.path, result.vertices, result.faces,
                                            label_colors(labels), labels)
     return sm
+
+
+def summary_table(sm: SceneMesh):
+    """A rich table of what meshing made: sizes, the grid, queries, time."""
+    from rich.table import Table
+
+    g = sm.grid
+    table = Table(title=f"mesh {sm.path}")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for k, v in (
+        ("vertices", f"{len(sm.mesh.vertices):,}"),
+        ("triangles", f"{len(sm.mesh.faces):,}"),
+        ("grid nodes (N_x+1, N_y+1, N_z+1)", f"{g.shape}"),
+        ("N_x, N_z, Z_start (eqs. 16-17)", f"{g.n_x}, {g.n_z}, {g.z_start}"),
+        ("SDF queries", f"{sm.mesh.num_queries:,} ({sm.mesh.num_queries / g.num_nodes:.1%})"),
+        ("time (s)", f"{sm.seconds:.1f}"),
+        ("file size (MB)", f"{sm.file_bytes / 1e6:.2f}"),
+    ):
+        table.add_row(k, v)
+    return table

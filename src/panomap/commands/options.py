@@ -1,0 +1,32 @@
+"""Options every command shares: ``--config``, ``--set section.key=value`` and ``--device``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+Config = Annotated[
+    str | None,
+    typer.Option("--config", "-c", help="A preset name (cpu, paper) or a YAML file; "
+                 "default: the run's config.yaml, or cpu for a new run."),
+]
+Set = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Change one config field, e.g. --set train.num_threads=2; "
+                 "repeatable.", metavar="SECTION.KEY=VALUE"),
+]
+Device = Annotated[
+    str | None, typer.Option("--device", help="auto, cpu or cuda (default: the config's).")
+]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")]
+RunDir = Annotated[Path, typer.Argument(help="A run folder written by `panomap map`.")]
+
+
+def resolve(config: str | None, sets: list[str] | None, base=None):
+    """``--config`` (else ``base``, else the defaults) with the ``--set`` assignments applied."""
+    from panomap.config import load_config, with_assignments
+
+    cfg = load_config(config) if config is not None or base is None else base
+    return with_assignments(cfg, sets or [])

@@ -1,0 +1,58 @@
+"""Scoring a panomap scene map: its mesh against the ground truth, its semantic head, its memory."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from panomap.config import EvalConfig
+from panomap.eval.evaluate import evaluate_map, label_subset
+from panomap.eval.ground_truth import load_gt_points
+from panomap.eval.semantic import miou
+
+
+def panomap_memory(scene, model_file: Path) -> dict:
+    """The map is the network's parameters; the replay points are listed separately."""
+    xyz, ids = scene.map_points()
+    return {
+        "map_bytes": int(scene.model_bytes),
+        "what": "scene model parameters (float32)",
+        "scene_model_file_bytes": Path(model_file).stat().st_size,
+        "replay_points": int(len(xyz)),
+        "replay_points_bytes": int(xyz.nbytes + ids.nbytes),
+    }
+
+
+def nearest_map_point_miou(scene, gt_xyz: np.ndarray, gt_ids: np.ndarray,
+                           eval_cfg: EvalConfig) -> dict:
+    """A diagnostic next to the head's mIoU: the paper's colouring rule (label of the nearest
+    labelled map point) at the same GT points; it needs the replay points, not just the model."""
+    from panomap.mesh.colour import nearest_labels
+
+    xyz, ids = scene.map_points()
+    idx = label_subset(gt_ids, eval_cfg)
+    if len(idx) == 0 or len(xyz) == 0:
+        return {"miou": None}
+    out = miou(gt_ids[idx], nearest_labels(gt_xyz[idx], xyz, ids))
+    out["label_source"] = "nearest labelled map point (replay memory)"
+    return out
+
+
+def evaluate_scene(scene, model_file: Path, mesh_path: Path, gt_dir: Path,
+                   eval_cfg: EvalConfig) -> dict:
+    """Both reconstruction protocols on ``mesh_path``, mIoU of the semantic head and of the
+    nearest map point, and the map's memory."""
+    from panomap.mesh.ply import read_semantic_ply
+
+    t0 = time.perf_counter()
+    mesh = read_semantic_ply(mesh_path)
+    gt_xyz, gt_ids = load_gt_points(gt_dir)
+    out = evaluate_map(mesh["vertices"], mesh["faces"], gt_xyz, gt_ids, scene.semantics,
+                       eval_cfg, panomap_memory(scene, model_file),
+                       "semantic head at the GT points")
+    out["semantic_nearest_map_point"] = nearest_map_point_miou(scene, gt_xyz, gt_ids, eval_cfg)
+    out["method"] = "panomap"
+    out["eval_seconds"] = time.perf_counter() - t0
+    return out
