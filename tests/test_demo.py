@@ -45,7 +45,7 @@ def test_cli_reports_a_missing_run_in_one_sentence(tmp_path, capsys):
         main(["mesh", str(tmp_path / "nope")])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "scene_model.pt" in err and "Traceback" not in err
+    assert "nope: run folder does not exist" in err and "Traceback" not in err
 
 
 def test_a_failed_demo_leaves_no_empty_latest(tmp_path):

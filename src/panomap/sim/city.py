@@ -14,8 +14,8 @@ import numpy as np
 
 from panomap.sim.geometry import LabelledMesh
 from panomap.sim.ground import ground_mesh
-from panomap.sim.layout import Layout
 from panomap.sim.lidar import MeshScene
+from panomap.sim.parts import Layout
 
 
 class City:

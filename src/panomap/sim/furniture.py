@@ -6,16 +6,13 @@ Raw labels: building 50, fence 51, vegetation 70, trunk 71, pole 80, traffic-sig
 from __future__ import annotations
 
 from functools import cache
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from panomap.sim import geometry as g
 from panomap.sim.geometry import LabelledMesh
+from panomap.sim.parts import Layout, ParkedCar, Side
 from panomap.sim.roads import WALK_OUTER, RoadNetwork
-
-if TYPE_CHECKING:
-    from panomap.sim.layout import Layout, ParkedCar, Side
 
 BUILDING, FENCE, VEGETATION, TRUNK, POLE, SIGN, CAR = 50, 51, 70, 71, 80, 81, 10
 
@@ -162,8 +159,6 @@ def car_shape(seed: int):
 
 def parked_car(net: RoadNetwork, car, p: np.ndarray, yaw: float, instance_id: int
                ) -> ParkedCar:
-    from panomap.sim.layout import ParkedCar
-
     z = float(net.road_height(p[0], p[1]))
     mesh = g.place(car.mesh.vertices, car.mesh.faces, (p[0], p[1]), z, yaw, CAR, instance_id)
     size = tuple(float(v) for v in car.size_m)

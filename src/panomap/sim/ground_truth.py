@@ -16,7 +16,7 @@ import numpy as np
 from panomap.io.atomic import atomic_write_text
 from panomap.sim.geometry import LabelledMesh
 from panomap.sim.gt_points import assemble_ply
-from panomap.sim.layout import ParkedCar
+from panomap.sim.parts import ParkedCar
 
 _VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
 _FACE = np.dtype([("vertex_indices", "<i4", (3,)), ("semantic", "<u2"), ("instance", "<u2")])

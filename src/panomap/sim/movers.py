@@ -13,7 +13,7 @@ import numpy as np
 
 from panomap.sim import geometry as g
 from panomap.sim.geometry import LabelledMesh
-from panomap.sim.layout import Layout
+from panomap.sim.parts import Layout
 from panomap.sim.roads import LANE_W
 from panomap.sim.trajectory import Grid, Route, lane_route, walk
 
