@@ -19,6 +19,7 @@ from panomap import __version__
 from panomap.commands import (
     baseline,
     config,
+    convert,
     demo,
     eval,
     eval_instances,
@@ -50,6 +51,7 @@ instances.register(app)
 eval_instances.register(app)
 prior.register(app)
 baseline.register(app)
+convert.register(app)
 demo.register(app)
 
 

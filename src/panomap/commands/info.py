@@ -9,6 +9,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from panomap.commands import recording
+
 
 def info(
     path: Annotated[Path, typer.Argument(help="A SemanticKITTI root or a folder of scans.")],
@@ -17,13 +19,20 @@ def info(
     ] = "00",
     dataloader: Annotated[
         str | None,
-        typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti or folder."),
+        typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti, folder, rosbag."),
     ] = None,
     max_scans: Annotated[
         int, typer.Option("--max-scans", min=1, help="Read at most this many scans, evenly spaced.")
     ] = 200,
+    topic: recording.Topic = None,
+    base_frame: recording.BaseFrame = None,
+    sensor_frame: recording.SensorFrame = None,
+    odom_topic: recording.OdomTopic = None,
 ) -> None:
-    """Summarise a dataset: scans, points, labels, class histogram, trajectory and bounds."""
+    """Summarise a dataset: scans, points, labels, class histogram, trajectory and bounds.
+
+    For a ROS bag or MCAP file, first its PointCloud2 topics and its pose sources.
+    """
     import numpy as np
     from tqdm import tqdm
 
@@ -31,7 +40,10 @@ def info(
     from panomap.io.labels import raw_name
     from panomap.io.poses import trajectory_length_m
 
-    ds = open_dataset(path, sequence=sequence, dataloader=dataloader)
+    ropts = recording.options(topic, base_frame, sensor_frame, odom_topic)
+    if recording.is_recording(path, dataloader) and not recording.print_recording(path):
+        return  # no cloud topic or no poses: the tables above say what there is
+    ds = open_dataset(path, sequence=sequence, dataloader=dataloader, **ropts)
     # Each scan read is validated (NaN, labels) and adds to the bounds. A long sequence is sampled
     # evenly, so that `info` on a 4541-scan KITTI sequence does not read 9 GB.
     indices = np.unique(np.linspace(0, len(ds) - 1, min(len(ds), max_scans)).astype(int))

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from panomap.commands import options
+from panomap.commands import options, recording
 
 
 def map_command(
@@ -26,13 +26,17 @@ def map_command(
     ] = False,
     device: options.Device = None,
     dataloader: Annotated[
-        str | None, typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti or "
-                                 "folder (default: told from the path).")
+        str | None, typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti, "
+                                 "folder or rosbag (default: told from the path).")
     ] = None,
     max_scans: Annotated[
         int | None, typer.Option("--max-scans", min=1, help="Map only the first N scans.")
     ] = None,
     quiet: options.Quiet = False,
+    topic: recording.Topic = None,
+    base_frame: recording.BaseFrame = None,
+    sensor_frame: recording.SensorFrame = None,
+    odom_topic: recording.OdomTopic = None,
 ) -> None:
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
@@ -50,7 +54,8 @@ def map_command(
         raise ConfigError("--resume continues a run with its own config.yaml; drop --config, "
                           "--set, --max-scans and --overwrite.")
     cfg = None if resume else options.resolve(config, sets)  # bad options fail before any work
-    dataset = open_dataset(data, sequence=sequence, dataloader=dataloader)
+    dataset = open_dataset(data, sequence=sequence, dataloader=dataloader,
+                           **recording.options(topic, base_frame, sensor_frame, odom_topic))
     if cfg is None:
         run = Run.open(out)
         if not run.config_path.is_file():

@@ -13,12 +13,16 @@ from pathlib import Path
 from panomap.errors import ConfigError, DataError
 from panomap.io.base import Dataset
 from panomap.io.folder import FolderDataset
+from panomap.io.rosbag import RosbagDataset
 from panomap.io.semantic_kitti import SemanticKittiSequence
 
 DATALOADERS: dict[str, type] = {
+    RosbagDataset.name: RosbagDataset,
     SemanticKittiSequence.name: SemanticKittiSequence,
     FolderDataset.name: FolderDataset,
 }
+# Dataloaders that take recording options (--topic, --base-frame, --sensor-frame, --odom-topic).
+RECORDING_DATALOADERS = (RosbagDataset.name,)
 
 
 def dataloader_class(name: str) -> type:
@@ -39,14 +43,23 @@ def detect_dataloader(path: Path) -> type:
         if cls.detect(path):
             return cls
     raise DataError(
-        f"{path}: is neither a SemanticKITTI dataset (sequences/ or velodyne/) nor a folder of"
-        " .ply/.pcd/.bin scans."
+        f"{path}: is neither a SemanticKITTI dataset (sequences/ or velodyne/), a folder of"
+        " .ply/.pcd/.bin scans, nor a ROS bag or MCAP file."
     )
 
 
 def open_dataset(
-    path: Path | str, sequence: str | int = "00", dataloader: str | None = None
+    path: Path | str, sequence: str | int = "00", dataloader: str | None = None, **options
 ) -> Dataset:
-    """Open ``path`` with the named dataloader, or with the one detected from the path."""
+    """Open ``path`` with the named dataloader, or with the one detected from the path.
+
+    ``options`` (``topic``, ``base_frame`` ...) go to the recording dataloaders; options left as
+    None are dropped, and one given to a format that has no use for it is an error.
+    """
     cls = dataloader_class(dataloader) if dataloader else detect_dataloader(Path(path))
-    return cls(Path(path), sequence)
+    options = {k: v for k, v in options.items() if v is not None}
+    if options and cls.name not in RECORDING_DATALOADERS:
+        flags = ", ".join("--" + k.replace("_", "-") for k in options)
+        raise ConfigError(f"{path}: {flags} apply only to ROS bags and MCAP files, and this is a"
+                          f" {cls.name} dataset.")
+    return cls(Path(path), sequence, **options)
