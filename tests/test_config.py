@@ -94,3 +94,33 @@ def test_cli_config_dump_writes_loadable_defaults(tmp_path):
     res = subprocess.run([sys.executable, "-m", "panomap.cli", "config", "dump"],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and config_from_dict(yaml.safe_load(res.stdout)) == Config()
+
+
+def test_the_defaults_are_the_cpu_preset_and_files_list_what_differs(tmp_path):
+    assert Config() == load_config("cpu") == load_config(None)
+    small = tmp_path / "small.yaml"
+    small.write_text("model:\n  hidden_dim: 64\n")
+    cfg = load_config(small)
+    assert cfg.model.hidden_dim == 64
+    assert cfg.model_dump(exclude={"model"}) == Config().model_dump(exclude={"model"})
+    assert cfg.model.num_frequencies == Config().model.num_frequencies
+
+
+def test_one_tree_holds_every_section():
+    assert {"data", "model", "sampling", "loss", "train", "mesh", "eval", "instance", "prior",
+            "sim"} <= set(Config.model_fields)
+    dumped = yaml.safe_load(dump_config(Config()))
+    assert set(dumped) == set(Config.model_fields)
+
+
+def test_set_assignments_are_typed_and_checked():
+    from panomap.config import with_assignments
+
+    cfg = with_assignments(Config(), ["train.num_threads=2", "mesh.mask_distance_m=null",
+                                      "eval.prbonn_thresholds_m=[0.05, 0.1]", "sim.preset=tiny"])
+    assert cfg.train.num_threads == 2 and cfg.mesh.mask_distance_m is None
+    assert cfg.eval.prbonn_thresholds_m == (0.05, 0.1) and cfg.sim.preset == "tiny"
+    with pytest.raises(ConfigError, match="'train.num_threads' is invalid"):
+        with_assignments(Config(), ["train.num_threads=zero"])
+    with pytest.raises(ConfigError, match="section.key=value"):
+        with_assignments(Config(), ["num_threads=2"])

@@ -42,9 +42,11 @@ def test_shapenet_folder_is_read_in_the_car_frame(tmp_path) -> None:
 def test_prior_train_command_on_a_shapenet_folder(tmp_path) -> None:
     root = _fake_shapenet(tmp_path / "sn")
     out = tmp_path / "prior.pt"
-    args = ["prior", "train", "--cars", str(root), "--out", str(out), "--shapes", "2",
-            "--samples", "1000", "--epochs", "3", "--latent-dim", "8", "--hidden-dim", "16",
-            "--layers", "2", "--points-per-shape", "128", "--cache", str(tmp_path / "cache")]
+    sets = ["prior.shapes=2", "prior.samples_per_shape=1000", "prior.epochs=3",
+            "prior.latent_dim=8", "prior.hidden_dim=16", "prior.num_layers=2",
+            "prior.points_per_shape=128"]
+    args = ["prior", "train", "--cars", str(root), "--out", str(out),
+            "--cache", str(tmp_path / "cache"), *(a for s in sets for a in ("--set", s))]
     try:
         main(args)
     except SystemExit as err:

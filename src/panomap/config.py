@@ -8,6 +8,7 @@ Each section belongs to one concern; the owning package documents what its field
 from __future__ import annotations
 
 import difflib
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
@@ -180,16 +181,61 @@ class InstanceConfig(Section):
     box_margin_m: float = Field(0.2, ge=0.0, description="Scene faces this near a box go.")
 
 
+class SimConfig(Section):
+    """The synthetic city (see panomap.sim.presets for what each preset holds)."""
+
+    preset: str = Field("small", description="tiny (tests), small (the demo) or city (1 km).")
+    seed: int = Field(0, ge=0, description="Same seed, same bytes.")
+    num_scans: int | None = Field(None, ge=1, description="None = the preset's own count.")
+
+
+class PriorConfig(Section):
+    """Training the DeepSDF-style car prior (``panomap prior train``; see panomap.instance)."""
+
+    cars: str = Field("synthetic", description="'synthetic' or a ShapeNetCore car folder.")
+    shapes: int = Field(300, ge=2, description="Training shapes.")
+    samples_per_shape: int = Field(50_000, ge=1000, description="Cached SDF samples per shape.")
+    epochs: int = Field(400, ge=1, description="Passes over the shapes.")
+    latent_dim: int = Field(64, ge=1, description="Size of a shape's latent code.")
+    hidden_dim: int = Field(128, ge=8, description="Width of the decoder MLP.")
+    num_layers: int = Field(6, ge=2, description="Hidden layers (the skip re-enters half-way).")
+    points_per_shape: int = Field(1024, ge=64, description="Samples per shape per step.")
+    shapes_per_batch: int = Field(8, ge=1, description="Shapes in one step.")
+    time_limit_min: float | None = Field(
+        None, gt=0.0, description="Train at most this long (the learning rate decays over it)."
+    )
+    seed: int = 0
+
+
+DEFAULT_PRESET = "cpu"
+
+
+@lru_cache(maxsize=1)
+def _default_preset() -> dict[str, Any]:
+    return yaml.safe_load((CONFIG_DIR / f"{DEFAULT_PRESET}.yaml").read_text()) or {}
+
+
+def _preset_default(name: str, section: type[Section]):
+    """``Config().<name>``: the default preset's section (fields it leaves out keep the class
+    defaults, which follow the paper)."""
+    return Field(default_factory=lambda: section(**_default_preset().get(name, {})))
+
+
 class Config(Section):
-    data: DataConfig = DataConfig()
-    scene: SceneConfig = SceneConfig()
-    model: ModelConfig = ModelConfig()
-    sampling: SamplingConfig = SamplingConfig()
-    loss: LossConfig = LossConfig()
-    train: TrainConfig = TrainConfig()
-    mesh: MeshConfig = MeshConfig()
-    eval: EvalConfig = EvalConfig()
-    instance: InstanceConfig = InstanceConfig()
+    """The whole tree. ``Config()`` is the default preset, ``configs/cpu.yaml``; a YAML file or a
+    ``--set`` lists only what differs from it."""
+
+    data: DataConfig = _preset_default("data", DataConfig)
+    scene: SceneConfig = _preset_default("scene", SceneConfig)
+    model: ModelConfig = _preset_default("model", ModelConfig)
+    sampling: SamplingConfig = _preset_default("sampling", SamplingConfig)
+    loss: LossConfig = _preset_default("loss", LossConfig)
+    train: TrainConfig = _preset_default("train", TrainConfig)
+    mesh: MeshConfig = _preset_default("mesh", MeshConfig)
+    eval: EvalConfig = _preset_default("eval", EvalConfig)
+    instance: InstanceConfig = _preset_default("instance", InstanceConfig)
+    prior: PriorConfig = _preset_default("prior", PriorConfig)
+    sim: SimConfig = _preset_default("sim", SimConfig)
 
 
 def _section_fields(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
@@ -217,10 +263,22 @@ def _explain(err: ValidationError, source: str) -> str:
     return f"{source}: {where} is invalid: {first['msg']}."
 
 
+def _merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
 def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
-    """Validate a plain dict (e.g. parsed YAML) into a :class:`Config`."""
+    """Validate a plain dict (e.g. parsed YAML) into a :class:`Config`: the default preset with
+    the keys ``data`` gives replaced."""
     try:
-        return Config.model_validate(data)
+        defaults = Config().model_dump() if data else {}
+        return Config.model_validate(_merged(defaults, data))
     except ValidationError as err:
         raise ConfigError(_explain(err, source)) from None
 
@@ -272,7 +330,8 @@ def resolve_config_path(name_or_path: str | Path) -> Path:
 
 
 def load_config(name_or_path: str | Path | None = None) -> Config:
-    """Load a YAML config (path or preset name); ``None`` gives the defaults."""
+    """Load a YAML config (path or preset name) over the defaults; ``None`` gives the defaults
+    (``Config()``, the cpu preset)."""
     if name_or_path is None:
         return Config()
     path = resolve_config_path(name_or_path)

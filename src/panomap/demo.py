@@ -122,34 +122,44 @@ def _render(run: Run, preset: str, voxel_m: float, con: Console) -> dict:
     return out
 
 
-def run_demo(out: Path | None = None, preset: str = "small", seed: int = 0,
+def run_demo(out: Path | None = None, preset: str | None = None, seed: int | None = None,
              config: str = "cpu", tsdf_voxel_m: float = 0.1, data: Path | None = None,
              overrides: dict[str, Any] | None = None, resume: bool = False,
              render: bool = True, instances: bool = True, base: Path = RESULTS,
              sets: list[str] | None = None) -> dict:
-    """Run the whole demo; returns {"panomap": metrics, "tsdf": metrics, ...}."""
-    if preset not in DEMO_PRESETS:
-        raise ConfigError(f"the demo runs the {' or '.join(DEMO_PRESETS)} city, not '{preset}'; "
-                          f"simulate larger cities with `panomap simulate --preset {preset}`.")
-    con = Console()
+    """Run the whole demo; returns {"panomap": metrics, "tsdf": metrics, ...}.
+
+    ``preset`` and ``seed`` default to the config's ``sim`` section (small, 0).
+    """
     t_all = time.perf_counter()
+    sim = {k: v for k, v in (("preset", preset), ("seed", seed)) if v is not None}
+    fresh_cfg = with_overrides(merged_config(config, overrides, sets), "--preset/--seed", sim=sim)
     if resume:
         run = Run.open(resume_target(out, base))
-        cfg = run.config if run.config_path.is_file() else merged_config(config, overrides, sets)
+        cfg = run.config if run.config_path.is_file() else fresh_cfg
+    else:
+        cfg = fresh_cfg
+    if cfg.sim.preset not in DEMO_PRESETS:
+        raise ConfigError(f"the demo runs the {' or '.join(DEMO_PRESETS)} city, not "
+                          f"'{cfg.sim.preset}'; simulate larger cities with `panomap simulate "
+                          f"--preset {cfg.sim.preset}`.")
+    if resume:
         run.write_config(cfg)
     else:
-        cfg = merged_config(config, overrides, sets)
         run = Run.create(out, cfg, base=base, latest=False)
+    labels = {"config": config, "overrides": overrides or {}, "sets": sets or [],
+              "tsdf_voxel_m": tsdf_voxel_m}
     with _latest_on_failure_kept_honest(run, fresh=out is None and not resume, base=base):
-        return _stages(run, cfg, data, preset, seed, config, overrides, tsdf_voxel_m, resume,
-                       render, instances, con, t_all)
+        return _stages(run, cfg, data, labels, resume, render, instances, t_all)
 
 
-def _stages(run: Run, cfg: Config, data, preset, seed, config, overrides, tsdf_voxel_m, resume,
-            render, instances, con: Console, t_all: float) -> dict:
+def _stages(run: Run, cfg: Config, data: Path | None, labels: dict, resume: bool, render: bool,
+            instances: bool, t_all: float) -> dict:
     from panomap.eval.table import print_results
     from panomap.mesh.scene_mesh import summary_table
 
+    con = Console()
+    preset, seed, tsdf_voxel_m = cfg.sim.preset, cfg.sim.seed, labels["tsdf_voxel_m"]
     data = _simulate(run, data, preset, seed, con)
     run.record_data(data)
     map_s = _map(run, resume, con)
@@ -170,8 +180,8 @@ def _stages(run: Run, cfg: Config, data, preset, seed, config, overrides, tsdf_v
     results = {"panomap": ours, "tsdf": tsdf}
     ratio = tsdf["memory"]["map_bytes"] / max(ours["memory"]["map_bytes"], 1)
     summary = {"run_dir": str(run.root), "data": str(data), "preset": preset, "seed": seed,
-               "config": config, "overrides": overrides or {}, "tsdf_voxel_m": tsdf_voxel_m,
-               "memory_ratio_tsdf_over_panomap": ratio, "renders": renders, "instances": panoptic,
+               **labels, "memory_ratio_tsdf_over_panomap": ratio, "renders": renders,
+               "instances": panoptic,
                "total_s": time.perf_counter() - t_all, **results}
     run.write_json(run.demo_json, summary)
     _stage(con, "result")

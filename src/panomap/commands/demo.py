@@ -14,10 +14,10 @@ def demo(
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="Run folder (default results/<time>/).")
     ] = None,
-    preset: Annotated[str, typer.Option("--preset", help="City to simulate: tiny | small.")] = (
-        "small"),
-    seed: Annotated[int, typer.Option("--seed", help="Simulator seed (same seed, same city).")
-                    ] = 0,
+    preset: Annotated[str | None, typer.Option(
+        "--preset", help="City to simulate: tiny | small (default: sim.preset, small).")] = None,
+    seed: Annotated[int | None, typer.Option(
+        "--seed", help="Simulator seed, same seed same city (default: sim.seed, 0).")] = None,
     config: Annotated[str, typer.Option(
         "--config", "-c", help="Mapping config: a preset (cpu, paper) or a YAML file.")] = "cpu",
     sets: options.Set = None,

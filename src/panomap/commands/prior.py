@@ -9,6 +9,8 @@ from typing import Annotated
 
 import typer
 
+from panomap.commands import options
+
 prior_app = typer.Typer(help="Train the category prior for instance completion.",
                         no_args_is_help=True)
 
@@ -21,28 +23,24 @@ def _default_cache(cars: str) -> Path:
 @prior_app.command("train")
 def prior_train(
     out: Annotated[Path, typer.Option(
-        "--out", "-o", help="Where to write the prior, e.g. my_car.pt (the shipped prior is "
-        "never overwritten by default; use it with --set instance.prior_path=FILE).")],
-    cars: Annotated[str, typer.Option(help="'synthetic' or a ShapeNetCore car folder.")] = (
-        "synthetic"),
-    resume: Annotated[bool, typer.Option(help="Continue from OUT's .resume.pt file.")] = False,
-    shapes: Annotated[int, typer.Option(min=1, help="Number of training shapes.")] = 300,
-    samples: Annotated[int, typer.Option(min=1000, help="Cached SDF samples per shape.")] = 50_000,
-    epochs: Annotated[int, typer.Option(min=1, help="Passes over the shapes.")] = 400,
-    latent_dim: Annotated[int, typer.Option(min=1, help="Size of a shape's latent code.")] = 64,
-    hidden_dim: Annotated[int, typer.Option(min=8, help="Width of the decoder MLP.")] = 128,
-    layers: Annotated[int, typer.Option(min=2, help="Hidden layers (skip half-way).")] = 6,
-    points_per_shape: Annotated[int, typer.Option(min=64, help="Samples per shape per step.")] = (
-        1024),
-    shapes_per_batch: Annotated[int, typer.Option(min=1, help="Shapes in one step.")] = 8,
-    time_limit_min: Annotated[float | None, typer.Option(
-        help="Train at most this long (checkpointed; the learning rate decays over it).")] = None,
+        "--out", "-o", help="Where to write the prior, e.g. my_car.pt (use it with --set "
+        "instance.prior_path=FILE; the shipped prior is never written over by default).")],
+    cars: Annotated[str | None, typer.Option(
+        "--cars", help="'synthetic' or a ShapeNetCore car folder (default: prior.cars).")
+    ] = None,
+    resume: Annotated[bool, typer.Option(
+        "--resume", help="Continue from OUT's .resume.pt file.")] = False,
     cache: Annotated[Path | None, typer.Option(
-        help="SDF sample cache folder (default ~/.cache/panomap/sdf/<cars>).")] = None,
-    threads: Annotated[int | None, typer.Option(min=1, help="torch CPU threads.")] = None,
-    seed: Annotated[int, typer.Option(help="Seeds the shapes, samples and training.")] = 0,
+        "--cache", help="SDF sample cache folder (default ~/.cache/panomap/sdf/<cars>).")
+    ] = None,
+    config: options.Config = None,
+    sets: options.Set = None,
 ) -> None:
-    """Sample SDFs of the training cars (cached) and train the DeepSDF-style prior."""
+    """Sample SDFs of the training cars (cached) and train the DeepSDF-style prior.
+
+    Sizes, epochs and the time limit are the config's prior section (`panomap config dump`),
+    e.g. --set prior.epochs=100 --set prior.time_limit_min=30; threads are train.num_threads.
+    """
     import torch
     from rich.console import Console
     from rich.table import Table
@@ -53,26 +51,29 @@ def prior_train(
     from panomap.instance.shapes import training_shapes
     from panomap.instance.train_prior import PriorTraining, train_prior
 
-    if threads:
-        torch.set_num_threads(threads)
+    cfg = options.resolve(config, sets)
+    p = cfg.prior
+    cars = cars or p.cars
+    if cfg.train.num_threads:
+        torch.set_num_threads(cfg.train.num_threads)
     cache = cache or _default_cache(cars)
     began = time.monotonic()
-    paths = build_cache(training_shapes(cars, shapes), cache, samples)
+    paths = build_cache(training_shapes(cars, p.shapes), cache, p.samples_per_shape)
     if len(paths) < 2:
         raise ConfigError(f"{cars}: gave {len(paths)} shape(s); the prior needs at least two.")
     data = load_cache(paths)
-    cfg = PriorTraining(
-        epochs=epochs, shapes_per_batch=shapes_per_batch, points_per_shape=points_per_shape,
-        seed=seed, time_limit_s=None if time_limit_min is None else 60.0 * time_limit_min,
-        arch=PriorArch(latent_dim=latent_dim, hidden_dim=hidden_dim, num_layers=layers),
+    training = PriorTraining(
+        epochs=p.epochs, shapes_per_batch=p.shapes_per_batch, points_per_shape=p.points_per_shape,
+        seed=p.seed, time_limit_s=None if p.time_limit_min is None else 60.0 * p.time_limit_min,
+        arch=PriorArch(latent_dim=p.latent_dim, hidden_dim=p.hidden_dim, num_layers=p.num_layers),
     )
-    prior = train_prior(data, [p.stem for p in paths], out, cfg, resume=resume)
+    prior = train_prior(data, [q.stem for q in paths], out, training, resume=resume)
     hist = prior.info["loss_history"]
     table = Table(title="category prior")
     for key, value in [
         ("shapes", len(paths)), ("epochs done", prior.info["epochs_done"]),
         ("final clamped L1 (unit cube)", f"{hist[-1]:.5f}"),
-        ("parameters", sum(p.numel() for p in prior.decoder.parameters())),
+        ("parameters", sum(q.numel() for q in prior.decoder.parameters())),
         ("file size", f"{out.stat().st_size / 1e6:.2f} MB"),
         ("wall time", f"{time.monotonic() - began:.0f} s"), ("written", str(out)),
     ]:

@@ -1,4 +1,5 @@
-# Fast on a 2-core CPU; see BENCHMARKS.md "Training throughput" for what each change costs and
+# The default preset: Config() is this file, and every other config file lists what differs from
+# it. Fast on a 2-core CPU; see BENCHMARKS.md "Training throughput" for what each change costs and
 # buys. Same losses and samplers as paper.yaml; smaller batches and network, the semantic head
 # only on the surface points, the eikonal term on a subset of off-surface points, and a final
 # consolidation pass over the replay memory instead of many iterations per keyframe.

@@ -1,5 +1,5 @@
-# The paper's setting (Method A-B, Training), for a GPU. Only the scene sections are set here;
-# every other section keeps its defaults. `panomap config dump -c paper` shows all fields.
+# The paper's setting (Method A-B, Training), for a GPU. Like every config file it lists what
+# differs from the defaults (configs/cpu.yaml); `panomap config dump -c paper` shows all fields.
 data:
   min_range_m: 1.5
   max_range_m: 80.0
@@ -23,6 +23,9 @@ sampling:
   off_surface_local: 0.35       # lambda_l
   off_surface_near: 0.10        # lambda_n
   near_surface_sigma_m: 0.1     # sigma_h in METRES (the paper's 0.0003 of the unit cube is ~0.1 m on KITTI 00)
+  keyframe_voxel_size_m: null   # every return of a keyframe
+  replay_points_per_voxel: 4
+  replay_max_points: 2000000
 loss:                           # eq. (14) is an unweighted sum: every weight is 1
   eikonal_points_per_iter: null # eikonal on every point
   surface_weight: 1.0
@@ -37,3 +40,4 @@ train:
   learning_rate: 1.0e-4
   checkpoint_every_keyframes: 10
   device: auto
+  num_threads: null             # torch's default
