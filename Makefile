@@ -41,5 +41,6 @@ lock: setup
 lock-check: setup
 	$(UV) lock --check
 
+# Removes the environment only; results/ holds runs (the demo's included) and is kept.
 clean:
 	rm -rf $(VENV)

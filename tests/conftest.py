@@ -11,8 +11,11 @@ KITTI_MINI = Path(__file__).resolve().parents[2] / "shared" / "data" / "semantic
 
 @pytest.fixture(scope="session")
 def kitti_mini() -> Path:
-    """The 6 real KITTI seq-00 scans in ../shared (3 labelled); missing is a failure, not a skip."""
-    assert KITTI_MINI.is_dir(), f"{KITTI_MINI} is missing: the real-data tests need ../shared"
+    """The 6 real KITTI seq-00 scans in ../shared (3 labelled). A clone without ../shared skips
+    the real-data tests, saying why (pytest -ra lists the reason)."""
+    if not KITTI_MINI.is_dir():
+        pytest.skip(f"real KITTI data not found at {KITTI_MINI} (the real-data tests need the "
+                    "../shared checkout next to this one)")
     return KITTI_MINI
 
 

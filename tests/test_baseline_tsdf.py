@@ -10,8 +10,9 @@ import trimesh
 from panomap.baseline.cubemap import FACE_ROTATIONS, cube_faces, depth_face, intrinsic_matrix
 from panomap.baseline.tsdf import run_tsdf
 from panomap.config import DataConfig
-from panomap.eval.metrics import reconstruction_metrics, sample_mesh_points
+from panomap.eval.metrics import reconstruction_metrics
 from panomap.io.base import Scan
+from panomap.mesh.sample import sample_mesh_points
 
 ROAD, BUILDING, MOVING_CAR = 40, 50, 252
 

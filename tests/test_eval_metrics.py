@@ -7,7 +7,8 @@ import pytest
 import trimesh
 
 from panomap.errors import DataError
-from panomap.eval.metrics import reconstruction_metrics, sample_mesh_points
+from panomap.eval.metrics import reconstruction_metrics
+from panomap.mesh.sample import sample_mesh_points
 
 
 def _cloud(n: int = 2000, seed: int = 0) -> np.ndarray:

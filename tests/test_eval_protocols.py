@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from panomap.eval.metrics import sample_mesh_points
 from panomap.eval.protocols import crop_to_box, paper_protocol, prbonn_protocol
 from panomap.eval.semantic import miou
+from panomap.mesh.sample import sample_mesh_points
 
 
 def _plane(z: float = 0.0, size: float = 10.0) -> trimesh.Trimesh:

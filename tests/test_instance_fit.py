@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from panomap.eval.metrics import reconstruction_metrics, sample_mesh_points
+from panomap.eval.metrics import reconstruction_metrics
 from panomap.instance.box import CarBox
 from panomap.instance.fit import FitSettings, fit_car, free_space_points
 from panomap.instance.pipeline import resolve_prior
 from panomap.instance.prior import CarPrior
+from panomap.mesh.sample import sample_mesh_points
 from panomap.sim.cars import HELDOUT_SEED_BASE, make_car
 
 

@@ -6,11 +6,12 @@ import pytest
 import torch
 
 from panomap.errors import DataError
-from panomap.eval.metrics import reconstruction_metrics, sample_mesh_points
+from panomap.eval.metrics import reconstruction_metrics
 from panomap.instance.fit import FitSettings, fit_latent, latent_mesh
 from panomap.instance.prior import CarPrior, PriorArch, clamped_l1
 from panomap.instance.sdf_samples import build_cache, load_cache, normalise_mesh
 from panomap.instance.train_prior import PriorTraining, resume_path, train_prior
+from panomap.mesh.sample import sample_mesh_points
 from panomap.sim.cars import make_car
 
 ARCH = PriorArch(latent_dim=16, hidden_dim=64, num_layers=4)

@@ -13,8 +13,9 @@ import pytest
 
 from panomap.config import DataConfig, SamplingConfig
 from panomap.io.base import Scan
+from panomap.io.preprocess import keyframe_indices
 from panomap.scene.normalize import bounds_from_poses
-from panomap.scene.stream import keyframe_indices, prepare_keyframe
+from panomap.scene.stream import prepare_keyframe
 
 ROAD, BUILDING, CAR, MOVING_CAR, OUTLIER = 40, 50, 10, 252, 1
 WALL_X = 12.0
@@ -151,7 +152,7 @@ def write_street(root: Path, num_scans: int = 6, beams: int = 16, azimuths: int 
 
 
 def test_keyframe_voxel_downsampling_keeps_one_return_per_voxel():
-    from panomap.scene.replay import voxel_hash
+    from panomap.io.voxels import voxel_keys as voxel_hash
 
     ds = StreetDataset(num_scans=1)
     norm = bounds_from_poses(ds.poses, 80.0)

@@ -7,8 +7,9 @@ import pytest
 from scipy.spatial import cKDTree
 
 from panomap.config import SamplingConfig
+from panomap.io.voxels import voxel_keys as voxel_hash
 from panomap.scene.normalize import Normalizer
-from panomap.scene.replay import ReplayMemory, voxel_hash
+from panomap.scene.replay import ReplayMemory
 from panomap.scene.sampling import Pool, Sampler, layer_counts
 
 NORM = Normalizer(np.array([-50.0, -50.0, -10.0]), np.array([50.0, 50.0, 10.0]))

@@ -15,7 +15,8 @@ import numpy as np
 
 from panomap.baseline.cubemap import cube_faces
 from panomap.config import DataConfig
-from panomap.scene.stream import keyframe_indices, scan_train_ids, usable_scan
+from panomap.io.preprocess import keyframe_indices, scan_train_ids, usable_scan
+from panomap.io.voxels import first_per_voxel
 
 BYTES_PER_VOXEL = 4 + 4  # float32 tsdf + float32 weight
 
@@ -46,8 +47,7 @@ def keyframe_points(scan, data: DataConfig) -> tuple[np.ndarray, np.ndarray | No
 
 def _voxel_first(xyz: np.ndarray, ids: np.ndarray, voxel_m: float):
     """One labelled point per voxel (the first seen) to bound the label memory."""
-    key = np.floor(xyz / voxel_m).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    first = first_per_voxel(xyz, voxel_m)
     return xyz[first], ids[first]
 
 

@@ -22,12 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from panomap.eval.metrics import (
-    nearest_distances,
-    reconstruction_metrics,
-    sample_mesh_points,
-    sample_points,
-)
+from panomap.eval.metrics import nearest_distances, reconstruction_metrics, sample_points
+from panomap.mesh.sample import sample_mesh_points
 
 
 def _mesh(vertices: np.ndarray, faces: np.ndarray):

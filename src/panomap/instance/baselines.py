@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from panomap.instance.box import CarBox
-from panomap.instance.fit import latent_mesh_from_fn
+from panomap.mesh.unit_cube import mesh_unit_cube
 
 
 def oriented_cloud(points: np.ndarray, origins: np.ndarray, voxel_m: float = 0.03):
@@ -129,7 +129,7 @@ def siren_mesh(points, origins, box: CarBox, cfg: SirenSettings = SirenSettings(
         loss.backward()
         opt.step()
     model.eval()
-    mesh = latent_mesh_from_fn(model, cfg.resolution)
+    mesh = mesh_unit_cube(model, cfg.resolution)
     if mesh is None:
         return None
     mesh.vertices = box.from_unit(mesh.vertices)

@@ -59,7 +59,7 @@ def signed_distance(mesh, points: np.ndarray) -> np.ndarray:
 
 def sample_points(mesh, count: int, rng: np.random.Generator) -> np.ndarray:
     """DeepSDF-style query points for a normalised mesh: near-surface (two sigmas) + uniform."""
-    from panomap.eval.metrics import sample_mesh_points
+    from panomap.mesh.sample import sample_mesh_points
 
     n_uniform = int(round(count * UNIFORM_FRACTION))
     n_near = count - n_uniform

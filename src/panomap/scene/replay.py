@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from panomap.io.voxels import voxel_keys
+
 FIELDS = {
     "xyz": (np.float32, 3),
     "normal": (np.float32, 3),
@@ -26,12 +28,6 @@ FIELDS = {
 
 def _empty(n: int = 0) -> dict[str, np.ndarray]:
     return {k: np.zeros((n, w) if w else n, dtype=t) for k, (t, w) in FIELDS.items()}
-
-
-def voxel_hash(xyz: np.ndarray, voxel_size_m: float) -> np.ndarray:
-    """One int64 per voxel (21 bits per axis, i.e. +-100 km at 0.1 m)."""
-    ijk = np.floor(np.asarray(xyz, np.float64) / voxel_size_m).astype(np.int64) + (1 << 20)
-    return (ijk[:, 0] << 42) | (ijk[:, 1] << 21) | ijk[:, 2]
 
 
 class ReplayMemory:
@@ -53,7 +49,7 @@ class ReplayMemory:
         n = len(points["xyz"])
         new = {k: np.asarray(points[k], dtype=FIELDS[k][0]) for k in points}
         new["key"] = rng.random(n, dtype=np.float32)
-        new["voxel"] = voxel_hash(new["xyz"], self.voxel_size_m)
+        new["voxel"] = voxel_keys(new["xyz"], self.voxel_size_m)
         merged = {k: np.concatenate([self.data[k], new[k]]) for k in FIELDS}
         self.data = self._trim(merged, rng)
 

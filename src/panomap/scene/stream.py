@@ -1,7 +1,8 @@
 """From the LiDAR stream to training keyframes.
 
 Every ``keyframe_every``-th scan is a keyframe. Before it is used, returns outside the sensor's
-range window, outliers (raw 1) and moving objects (raw 252-259) are removed; normals are
+range window, outliers (raw 1) and moving objects (raw 252-259) are removed (panomap.io.preprocess,
+shared with the TSDF baseline); normals are
 estimated per scan with Open3D in the sensor frame and oriented towards the sensor (so the SDF
 gradient, which points into free space, should agree with them); points outside the
 normalisation bounds are dropped and counted. Unlabelled scans train geometry only (label 0).
@@ -16,11 +17,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from panomap.config import DataConfig, SamplingConfig
-from panomap.errors import DataError
 from panomap.io.base import Dataset, Scan
-from panomap.io.labels import is_dynamic_or_outlier, to_train_ids
+from panomap.io.preprocess import scan_train_ids, thinned, usable_scan
 from panomap.scene.normalize import Normalizer
-from panomap.scene.replay import voxel_hash
 
 
 @dataclass
@@ -45,20 +44,6 @@ class Keyframe:
         }
 
 
-def keyframe_indices(num_scans: int, every: int, max_scans: int | None = None) -> list[int]:
-    n = num_scans if max_scans is None else min(num_scans, max_scans)
-    return list(range(0, n, every))
-
-
-def first_per_voxel(points: np.ndarray, voxel_size_m: float) -> np.ndarray:
-    """A mask keeping one point per voxel: near-range returns are far denser than the replay
-    memory and the normals need, and every point costs time in normals and k-d trees."""
-    _, first = np.unique(voxel_hash(points, voxel_size_m), return_index=True)
-    mask = np.zeros(len(points), bool)
-    mask[first] = True
-    return mask
-
-
 def estimate_normals(points_sensor: np.ndarray, knn: int, radius_m: float) -> np.ndarray:
     """Per-scan normals with Open3D, flipped to face the sensor at the origin."""
     import open3d as o3d
@@ -80,35 +65,11 @@ def near_instance_mask(xyz: np.ndarray, label: np.ndarray, ids: tuple, radius_m:
     return np.isfinite(dist)
 
 
-def usable_scan(scan: Scan, data: DataConfig) -> tuple[Scan, int]:
-    """The returns inside the range window, less outliers and moving objects when
-    ``data.remove_dynamic`` (and the scan is labelled), and how many of those were removed."""
-    rng_m = np.linalg.norm(scan.points, axis=1)
-    keep = (rng_m >= data.min_range_m) & (rng_m <= data.max_range_m)
-    removed = 0
-    if data.remove_dynamic and scan.semantic is not None:
-        dyn = is_dynamic_or_outlier(scan.semantic)
-        removed = int((keep & dyn).sum())
-        keep &= ~dyn
-    return scan.select(keep), removed
-
-
-def scan_train_ids(scan: Scan) -> np.ndarray | None:
-    """The scan's train ids (None when unlabelled); an unknown raw id is a DataError."""
-    if scan.semantic is None:
-        return None
-    try:
-        return to_train_ids(scan.semantic)
-    except ValueError as err:
-        raise DataError(f"{scan.path or f'scan {scan.index}'}: {err}.") from None
-
-
 def prepare_keyframe(
     scan: Scan, number: int, data: DataConfig, sampling: SamplingConfig, norm: Normalizer
 ) -> Keyframe:
     scan, removed = usable_scan(scan, data)
-    if sampling.keyframe_voxel_size_m is not None:
-        scan = scan.select(first_per_voxel(scan.points, sampling.keyframe_voxel_size_m))
+    scan = thinned(scan, sampling.keyframe_voxel_size_m)
     normals_s = estimate_normals(scan.points, sampling.normal_knn, sampling.normal_radius_m)
     xyz = scan.points_world()
     inside = norm.inside(xyz)

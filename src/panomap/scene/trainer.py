@@ -18,6 +18,7 @@ import torch
 
 from panomap.config import Config
 from panomap.io.base import Dataset
+from panomap.io.preprocess import keyframe_indices
 from panomap.scene.checkpoint import (
     CHECKPOINT_NAME,
     atomic_torch_save,
@@ -30,7 +31,7 @@ from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
 from panomap.scene.replay import ReplayMemory
 from panomap.scene.sampling import Pool, Sampler
-from panomap.scene.stream import iter_keyframes, keyframe_indices
+from panomap.scene.stream import iter_keyframes
 
 
 class Trainer:

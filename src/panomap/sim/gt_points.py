@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from panomap.io.atomic import atomic_write
+from panomap.io.voxels import key_axis, voxel_keys
 
 GT_VOXEL_M = 0.05
 ROW = np.dtype([("key", "<i8"), ("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic", "<u2"),
                 ("instance", "<u2")])
 VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic", "<u2"),
                    ("instance", "<u2")])
-_OFF = 1 << 20  # voxel indices are offset to be positive, 21 bits per axis
 
 
 class VoxelAccumulator:
@@ -37,9 +37,8 @@ class VoxelAccumulator:
         self._pending = 0
 
     def add(self, xyz: np.ndarray, semantic: np.ndarray, instance: np.ndarray) -> None:
-        q = np.floor(np.asarray(xyz, np.float64) / self.voxel).astype(np.int64) + _OFF
         rows = np.empty(len(xyz), ROW)
-        rows["key"] = (q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2]
+        rows["key"] = voxel_keys(xyz, self.voxel)
         rows["x"], rows["y"], rows["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
         rows["semantic"], rows["instance"] = semantic, instance
         self._batches.append(rows)
@@ -59,8 +58,8 @@ class VoxelAccumulator:
         return rows
 
     def _tiles(self, keys: np.ndarray) -> np.ndarray:
-        qx = (keys >> 42) // self.tile_voxels
-        qy = ((keys >> 21) & ((1 << 21) - 1)) // self.tile_voxels
+        qx = key_axis(keys, 0) // self.tile_voxels
+        qy = key_axis(keys, 1) // self.tile_voxels
         return qx * 4096 + qy
 
     def _spill(self) -> None:
