@@ -72,7 +72,8 @@ class Run:
     def create(cls, out: str | Path | None = None, config: Config | None = None,
                data: str | Path | None = None, sequence: str = "00",
                dataloader: str | None = None, overwrite: bool = False,
-               base: Path = RESULTS, latest: bool = True, prefix: str = "") -> Run:
+               base: Path = RESULTS, latest: bool = True, prefix: str = "",
+               data_options: dict[str, Any] | None = None) -> Run:
         """A new run in ``out`` (default ``results/<timestamp>/``, which ``results/latest`` then
         points at unless not ``latest``), with its config and data source recorded.
 
@@ -88,7 +89,7 @@ class Run:
         run.root.mkdir(parents=True, exist_ok=True)
         run.write_config(config if config is not None else load_config())
         if data is not None:
-            run.record_data(data, sequence, dataloader)
+            run.record_data(data, sequence, dataloader, data_options)
         if out is None and latest:
             point_latest(run.root)
         return run
@@ -127,13 +128,16 @@ class Run:
         dump_config(cfg, self.config_path)
         return self.config_path
 
-    def record_data(self, data: str | Path, sequence: str = "00",
-                    dataloader: str | None = None) -> None:
+    def record_data(self, data: str | Path, sequence: str = "00", dataloader: str | None = None,
+                    options: dict[str, Any] | None = None) -> None:
+        """Write RUN/run.json: the dataset and how to open it (``options`` are the reader's
+        keyword arguments, e.g. a recording's topic), so later stages need only the run."""
         from panomap import __version__
 
         info = self.read_json(self.run_json) if self.run_json.is_file() else {}
         info |= {"data": str(Path(data).resolve()), "sequence": sequence,
-                 "dataloader": dataloader, "panomap_version": __version__}
+                 "dataloader": dataloader, "options": options or {},
+                 "panomap_version": __version__}
         info.setdefault("created", datetime.now().isoformat(timespec="seconds"))
         self.write_json(self.run_json, info)
 
@@ -155,7 +159,7 @@ class Run:
                                 "data it was made from; pass the data path.")
             data = info["data"]
         return open_dataset(data, sequence=info.get("sequence", "00"),
-                            dataloader=info.get("dataloader"))
+                            dataloader=info.get("dataloader"), **info.get("options", {}))
 
     def ground_truth(self, gt: str | Path | None = None) -> Path:
         """``gt`` if given, else DATA/ground_truth of the recorded data."""

@@ -54,17 +54,18 @@ def map_command(
         raise ConfigError("--resume continues a run with its own config.yaml; drop --config, "
                           "--set, --max-scans and --overwrite.")
     cfg = None if resume else options.resolve(config, sets)  # bad options fail before any work
-    dataset = open_dataset(data, sequence=sequence, dataloader=dataloader,
-                           **recording.options(topic, base_frame, sensor_frame, odom_topic))
+    reader = recording.options(topic, base_frame, sensor_frame, odom_topic)
+    dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
     if cfg is None:
         run = Run.open(out)
         if not run.config_path.is_file():
             raise ConfigError(f"{run.config_path}: does not exist, so there is no run to resume.")
-        run.record_data(data, sequence, dataloader)
+        run.record_data(data, sequence, dataloader, reader)
     else:
         if max_scans is not None:
             cfg.data.max_scans = max_scans
-        run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite)
+        run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite,
+                         data_options=reader)
     summary = run.train(dataset, device=device, resume=resume, progress=not quiet)
     _print_summary(run.root, summary)
 
