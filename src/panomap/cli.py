@@ -18,6 +18,7 @@ from rich.console import Console
 from panomap import __version__
 from panomap.commands import (
     baseline,
+    bench,
     config,
     convert,
     demo,
@@ -52,6 +53,7 @@ eval_instances.register(app)
 prior.register(app)
 baseline.register(app)
 convert.register(app)
+bench.register(app)
 demo.register(app)
 
 

@@ -1,4 +1,4 @@
-"""``panomap baseline tsdf DATA``: the baselines, scored by the same evaluation as panomap."""
+"""``panomap baseline tsdf|siren DATA``: the baselines, scored by the same evaluation as panomap."""
 
 from __future__ import annotations
 
@@ -46,6 +46,44 @@ def tsdf_command(
     if res is not None:
         print_results({"tsdf": res}, f"TSDF {voxel_m:g} m")
     Console().print(f"wrote {run.root}")
+
+
+@baseline_app.command("siren")
+def siren_command(
+    data: Annotated[Path, typer.Argument(help="A dataset root (SemanticKITTI layout or folder).")],
+    out: Annotated[Path | None, typer.Option(
+        "--out", "-o", help="Output folder (default results/siren-<time>/).")] = None,
+    sequence: Annotated[str, typer.Option("--sequence", "-s", help="Sequence to fit.")] = "00",
+    config: options.Config = None,
+    sets: options.Set = None,
+    gt: Annotated[
+        Path | None, typer.Option("--gt", help="Ground truth (default DATA/ground_truth).")
+    ] = None,
+    resume: Annotated[bool, typer.Option(
+        "--resume", help="Keep a finished training in --out, or continue its checkpoint.")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace what --out already holds.")
+    ] = False,
+) -> None:
+    """Fit SIREN (one sine MLP, SIREN's losses, no semantics) to the same points; mesh, score.
+
+    Keyframes, replay points, batch size and the iteration budget come from the config
+    (default cpu, as `map`); the network, sampling and losses are SIREN's.
+    """
+    from rich.console import Console
+
+    from panomap.baseline.siren import run_siren_baseline
+    from panomap.eval.table import print_results
+    from panomap.run import _timestamped
+
+    cfg = options.resolve(config or "cpu", sets)
+    out_dir = out if out is not None else _timestamped(Path("results"), "siren-")
+    res = run_siren_baseline(data, cfg, out_dir, sequence, gt, resume=resume,
+                             overwrite=overwrite or out is None)
+    if "paper" in res:
+        print_results({"siren": res}, "SIREN")
+    Console().print(f"wrote {out_dir}")
 
 
 def register(app: typer.Typer) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 
 from panomap.config import EvalConfig
 from panomap.eval.protocols import paper_protocol, prbonn_protocol
-from panomap.eval.semantic import miou
+from panomap.eval.semantic import miou, miou_paper
 
 LabelFn = Callable[[np.ndarray], np.ndarray]
 
@@ -37,12 +37,18 @@ def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
     if len(faces) == 0:
         out["paper"] = out["prbonn"] = None
     else:
-        out["paper"] = paper_protocol(vertices, faces, gt_xyz, cfg.threshold_m, n, cfg.seed)
+        out["paper"] = paper_protocol(vertices, faces, gt_xyz, cfg.threshold_m, n, cfg.seed,
+                                      cfg.prbonn_thresholds_m)
         out["prbonn"] = prbonn_protocol(
             vertices, faces, gt_xyz, cfg.prbonn_thresholds_m, cfg.prbonn_down_sample_m,
             cfg.prbonn_truncation_m, cfg.prbonn_truncation_m, n, cfg.seed)
     idx = label_subset(gt_ids, cfg)
-    sem = miou(gt_ids[idx], label_fn(gt_xyz[idx])) if len(idx) else {"miou": None}
+    sem: dict = {"miou": None}
+    if len(idx):
+        gt, pred = gt_ids[idx], label_fn(gt_xyz[idx])
+        sem = miou(gt, pred)
+        # The paper's protocol (17 classes, absent ones count 0) next to ours (present classes).
+        sem["miou_paper17"] = miou_paper(gt, pred)["miou"]
     sem["label_source"] = label_source
     out["semantic"] = sem
     out["memory"] = memory

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from panomap.eval.metrics import nearest_distances, reconstruction_metrics, sample_points
+from panomap.eval.metrics import metrics_from_distances, nearest_distances, sample_points
 from panomap.mesh.sample import sample_mesh_points
 
 
@@ -33,11 +33,18 @@ def _mesh(vertices: np.ndarray, faces: np.ndarray):
 
 
 def paper_protocol(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
-                   threshold_m: float = 0.5, n: int = 1_000_000, seed: int = 0) -> dict:
-    """The paper's CD / P / R / F at ``threshold_m`` from ``n`` samples on each side."""
+                   threshold_m: float = 0.5, n: int = 1_000_000, seed: int = 0,
+                   extra_thresholds_m: tuple[float, ...] = ()) -> dict:
+    """The paper's CD / P / R / F at ``threshold_m`` from ``n`` samples on each side, and
+    P / R / F at each of ``extra_thresholds_m`` from the same distances (``by_threshold``)."""
     pred = sample_mesh_points(_mesh(vertices, faces), n, seed=seed)
     gt = sample_points(gt_xyz, n, seed=seed + 1)
-    out = reconstruction_metrics(pred, gt, threshold_m)
+    acc, comp = nearest_distances(pred, gt), nearest_distances(gt, pred)
+    out = metrics_from_distances(acc, comp, threshold_m)
+    out["by_threshold"] = {}
+    for t in extra_thresholds_m:
+        m = metrics_from_distances(acc, comp, t)
+        out["by_threshold"][f"{t:g}"] = {k: m[k] for k in ("precision", "recall", "fscore")}
     out["protocol"] = "paper"
     return out
 

@@ -30,6 +30,7 @@ def summary_row(m: dict) -> dict[str, str]:
         "R (%)": _pct(p.get("recall")),
         "F (%)": _pct(p.get("fscore")),
         "mIoU (%)": _pct(sem.get("miou")),
+        "mIoU-17 (%)": _pct(sem.get("miou_paper17")),
         "map (MB)": _mb(mem.get("map_bytes")),
         "time (s)": _num(m.get("time_s"), "{:.0f}"),
     }

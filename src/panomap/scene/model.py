@@ -36,7 +36,11 @@ def mlp(in_dim: int, hidden: int, layers: int, out_dim: int, activation: str) ->
             mods += [lin, Sine()]
         else:
             mods += [lin, nn.ReLU()]
-    mods.append(nn.Linear(hidden, out_dim))
+    out = nn.Linear(hidden, out_dim)
+    if activation == "sine":  # SIREN initialises its linear output layer like the hidden ones
+        bound = math.sqrt(6.0 / hidden) / 30.0
+        nn.init.uniform_(out.weight, -bound, bound)
+    mods.append(out)
     return nn.Sequential(*mods)
 
 

@@ -1,0 +1,1 @@
+"""Benchmarks that reproduce the paper's evaluation (``panomap bench paper``)."""

@@ -1,0 +1,89 @@
+"""``panomap bench paper``: the paper's Tables I-IV on a simulated city, in one run folder.
+
+OUT/ holds ``data/`` (the bench city, unless DATA is given), ``growth_data/`` (the long
+sequence of the growth curve), ``runs/<key>/`` (each map), ``results/<key>.json`` (each
+experiment's scores; a finished experiment is never run again), ``tables.md``, ``tables.csv``,
+``table1.png`` ... ``table4.png`` and ``bench.json`` (settings and timings).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from rich.console import Console
+
+from panomap.bench.experiments import FULL, QUICK, BenchSettings, all_experiments
+from panomap.bench.runner import load_result, run_experiment
+from panomap.io.atomic import atomic_write_text
+
+
+def ensure_city(path: Path, preset: str, seed: int, num_scans: int | None = None) -> Path:
+    """Simulate ``preset`` into ``path`` unless a finished simulation is already there."""
+    from panomap.sim import simulate
+
+    if not (path / "ground_truth" / "sim.json").is_file():
+        simulate(preset, seed, path, num_scans=num_scans, progress=True)
+    return path
+
+
+def _growth(out: Path, settings: BenchSettings, progress: bool, con: Console) -> dict:
+    from panomap.bench.growth import memory_growth
+
+    done = load_result(out, "growth")
+    if done is not None:
+        return done
+    con.rule(f"[bold]memory growth on '{settings.growth_city}' {settings.growth_scans}")
+    data = ensure_city(out / "growth_data", settings.growth_city, settings.seed,
+                       max(settings.growth_scans))
+    growth = memory_growth(data, settings.growth_scans, settings.tsdf_voxel_m, progress)
+    atomic_write_text(out / "results" / "growth.json", json.dumps(growth, indent=2))
+    return growth
+
+
+def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
+                    settings: BenchSettings | None = None, progress: bool = True,
+                    growth: bool = True) -> dict:
+    """Run (or finish) every experiment, then write the tables and figures into ``out``."""
+    import torch
+
+    from panomap.bench.figures import write_figures
+    from panomap.bench.tables import build_tables, to_csv, to_markdown
+
+    # One thread: on a shared 2-core machine a second OpenMP thread mostly spin-waits
+    # (BENCHMARKS.md "Training throughput").
+    torch.set_num_threads(1)
+    settings = settings or (QUICK if quick else FULL)
+    con = Console()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+    data = Path(data) if data is not None else ensure_city(out / "data", settings.city,
+                                                           settings.seed)
+    exps = all_experiments(settings)
+    results, timings = {}, {}
+    for i, exp in enumerate(exps, 1):
+        done = load_result(out, exp.key)
+        status = "done" if done is not None else "running"
+        con.rule(f"[bold]{i}/{len(exps)} {exp.key}[/] ({exp.method}, {exp.preset}.yaml) "
+                 f"{status}")
+        t0 = time.perf_counter()
+        results[exp.key] = done or run_experiment(exp, settings, data, out, progress)
+        timings[exp.key] = results[exp.key].get("experiment_s", time.perf_counter() - t0)
+    grow = _growth(out, settings, progress, con) if growth else None
+    tables = build_tables(results, exps, settings, grow)
+    header = (f"panomap bench paper{' --quick' if quick else ''}: city '{settings.city}' "
+              f"seed {settings.seed}, data {data}.")
+    atomic_write_text(out / "tables.md", to_markdown(tables, header))
+    atomic_write_text(out / "tables.csv", to_csv(tables))
+    figures = write_figures(tables, out)
+    summary = {"settings": asdict(settings), "data": str(data), "quick": quick,
+               "experiments": [e.key for e in exps], "experiment_s": timings,
+               "total_s_this_session": time.perf_counter() - t_all,
+               "figures": [str(p) for p in figures]}
+    atomic_write_text(out / "bench.json", json.dumps(summary, indent=2, default=float))
+    con.print((out / "tables.md").read_text(), markup=False, highlight=False)
+    con.print(f"wrote {out / 'tables.md'}, {out / 'tables.csv'} and {len(figures)} figures")
+    return summary

@@ -1,0 +1,39 @@
+"""``panomap bench paper``: the paper's Tables I-IV in one command."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+bench_app = typer.Typer(help="Reproduce the paper's evaluation.", no_args_is_help=True)
+
+
+@bench_app.command("paper")
+def paper(
+    data: Annotated[Path | None, typer.Argument(
+        help="A simulated city with ground_truth/ (default: simulate one into OUT/data).")] = None,
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="The same tables on 'tiny' with short training (CI, a few minutes).")
+    ] = False,
+    out: Annotated[Path | None, typer.Option(
+        "--out", "-o", help="Run folder (default results/<time>/); rerun it to resume.")] = None,
+    no_growth: Annotated[bool, typer.Option(
+        "--no-growth", help="Skip Table III's memory-vs-scans curve (it simulates a long "
+        "sequence).")] = False,
+) -> None:
+    """Tables I-IV (sampling, encodings, memory, reconstruction) with the paper's numbers."""
+    from panomap.bench.paper import run_paper_bench
+    from panomap.errors import DataError
+    from panomap.run import _timestamped
+
+    if data is not None and not (Path(data) / "ground_truth" / "points.ply").is_file():
+        raise DataError(f"{data}: has no ground_truth/points.ply; the tables need a simulated "
+                        "city (panomap simulate) or no DATA to simulate one.")
+    out_dir = out if out is not None else _timestamped(Path("results"), "bench-paper-")
+    run_paper_bench(out_dir, data=data, quick=quick, growth=not no_growth)
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(bench_app, name="bench")
