@@ -50,7 +50,7 @@ class BenchSettings:
     preset_iterations_per_keyframe: int = 8  # the CPU schedule of Tables III-IV (cpu.yaml's)
     preset_final_iterations: int = 240
     surface_points: int = 4096  # per step, for the presets scaled to the CPU
-    eval_points: int = 200_000  # samples per side of the reconstruction metrics
+    eval_points: int = 100_000  # samples per side of the reconstruction metrics
     mesh_resolution_m: float | None = None  # None = the preset's (0.2 m)
     tsdf_voxel_m: float = 0.1
     growth_city: str = "city"
@@ -154,17 +154,27 @@ def experiment_config(exp: Experiment, settings: BenchSettings) -> Config:
     return with_overrides(load_config(exp.preset), f"bench experiment {exp.key}", **over)
 
 
-def all_experiments(settings: BenchSettings) -> list[Experiment]:
-    """Every experiment once (shared keys deduplicated), cheapest first, so that an
-    interrupted run has something in every table: the baselines and cpu.yaml, the short
-    length (Tables I and II), the long length, then the big networks of paper and authors."""
+def experiment_phases(settings: BenchSettings) -> tuple[list[Experiment], list[Experiment]]:
+    """Every experiment once (shared keys deduplicated), in two phases with Table III's growth
+    curve between them, cheapest first so that an interrupted run has something in every
+    table: the baselines and cpu.yaml, the short length (Tables I and II); then the big
+    networks of paper and authors and the long length of Table I."""
     t1, t2, presets = table_one(settings), table_two(settings), preset_experiments(settings)
     by_key = {e.key: e for e in presets}
-    order = ([by_key["tsdf"], by_key["preset_cpu"], by_key["siren"]]
-             + [e for e in t1 if e.labels["length"] == "short"] + t2
-             + [e for e in t1 if e.labels["length"] == "long"]
-             + [by_key["preset_paper"], by_key["preset_authors"]])
+    first = ([by_key["tsdf"], by_key["preset_cpu"], by_key["siren"]]
+             + [e for e in t1 if e.labels["length"] == "short"] + t2)
+    second = ([by_key["preset_paper"], by_key["preset_authors"]]
+              + [e for e in t1 if e.labels["length"] == "long"] + presets)
     seen: dict[str, Experiment] = {}
-    for exp in order + presets:
-        seen.setdefault(exp.key, exp)
-    return list(seen.values())
+    phases: tuple[list[Experiment], list[Experiment]] = ([], [])
+    for phase, exps in zip(phases, (first, second), strict=True):
+        for exp in exps:
+            if exp.key not in seen:
+                seen[exp.key] = exp
+                phase.append(exp)
+    return phases
+
+
+def all_experiments(settings: BenchSettings) -> list[Experiment]:
+    first, second = experiment_phases(settings)
+    return first + second

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from panomap.bench.experiments import FULL, QUICK, BenchSettings, all_experiments
+from panomap.bench.experiments import FULL, QUICK, BenchSettings, experiment_phases
 from panomap.bench.runner import load_result, run_experiment
 from panomap.io.atomic import atomic_write_text
 
@@ -29,15 +29,17 @@ def ensure_city(path: Path, preset: str, seed: int, num_scans: int | None = None
     return path
 
 
-def _growth(out: Path, settings: BenchSettings, progress: bool, con: Console) -> dict:
+def _growth(out: Path, data: Path, settings: BenchSettings, progress: bool,
+            con: Console) -> dict:
     from panomap.bench.growth import memory_growth
 
     done = load_result(out, "growth")
     if done is not None:
         return done
     con.rule(f"[bold]memory growth on '{settings.growth_city}' {settings.growth_scans}")
-    data = ensure_city(out / "growth_data", settings.growth_city, settings.seed,
-                       max(settings.growth_scans))
+    if settings.growth_city != settings.city:  # else the bench city is the long sequence
+        data = ensure_city(out / "growth_data", settings.growth_city, settings.seed,
+                           max(settings.growth_scans))
     growth = memory_growth(data, settings.growth_scans, settings.tsdf_voxel_m, progress)
     atomic_write_text(out / "results" / "growth.json", json.dumps(growth, indent=2))
     return growth
@@ -62,17 +64,21 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
     t_all = time.perf_counter()
     data = Path(data) if data is not None else ensure_city(out / "data", settings.city,
                                                            settings.seed)
-    exps = all_experiments(settings)
+    phases = experiment_phases(settings)
+    exps = phases[0] + phases[1]
     results, timings = {}, {}
-    for i, exp in enumerate(exps, 1):
-        done = load_result(out, exp.key)
-        status = "done" if done is not None else "running"
-        con.rule(f"[bold]{i}/{len(exps)} {exp.key}[/] ({exp.method}, {exp.preset}.yaml) "
-                 f"{status}")
-        t0 = time.perf_counter()
-        results[exp.key] = done or run_experiment(exp, settings, data, out, progress)
-        timings[exp.key] = results[exp.key].get("experiment_s", time.perf_counter() - t0)
-    grow = _growth(out, settings, progress, con) if growth else None
+    grow = None
+    for phase, todo in enumerate(phases):
+        for exp in todo:
+            done = load_result(out, exp.key)
+            n = len(results) + 1
+            con.rule(f"[bold]{n}/{len(exps)} {exp.key}[/] ({exp.method}, {exp.preset}.yaml) "
+                     f"{'done' if done is not None else 'running'}")
+            t0 = time.perf_counter()
+            results[exp.key] = done or run_experiment(exp, settings, data, out, progress)
+            timings[exp.key] = results[exp.key].get("experiment_s", time.perf_counter() - t0)
+        if phase == 0 and growth:
+            grow = _growth(out, data, settings, progress, con)
     tables = build_tables(results, exps, settings, grow)
     header = (f"panomap bench paper{' --quick' if quick else ''}: city '{settings.city}' "
               f"seed {settings.seed}, data {data}.")
