@@ -35,7 +35,7 @@ sampling:
   off_surface_global: 0.50      # uniform_sample = 0.5 x off in [-1, 1]^3
   off_surface_local: 0.27       # the rest, uniform in the current chunk's box
   off_surface_near: 0.23        # off_points_near_truth = 0.23 x off
-  near_surface_sigma_m: 0.0138  # N(0, 0.00005) in their units x 276.459 m
+  near_surface_sigma_m: 0.01382 # N(0, 0.00005) in their units x 276.459 m
   keyframe_voxel_size_m: null   # every return
   normal_knn: 20                # Open3D KNN(20) normals (they orient them to +z, we to the sensor)
   normal_radius_m: 10.0         # large: in effect KNN only, as theirs
