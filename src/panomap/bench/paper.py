@@ -34,13 +34,14 @@ def _growth(out: Path, data: Path, settings: BenchSettings, progress: bool,
     from panomap.bench.growth import memory_growth
 
     done = load_result(out, "growth")
-    if done is not None:
+    if done is not None and done.get("requested_scans") == list(settings.growth_scans):
         return done
     con.rule(f"[bold]memory growth on '{settings.growth_city}' {settings.growth_scans}")
     if settings.growth_city != settings.city:  # else the bench city is the long sequence
         data = ensure_city(out / "growth_data", settings.growth_city, settings.seed,
                            max(settings.growth_scans))
     growth = memory_growth(data, settings.growth_scans, settings.tsdf_voxel_m, progress)
+    growth["requested_scans"] = list(settings.growth_scans)
     atomic_write_text(out / "results" / "growth.json", json.dumps(growth, indent=2))
     return growth
 

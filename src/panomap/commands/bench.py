@@ -22,6 +22,9 @@ def paper(
     no_growth: Annotated[bool, typer.Option(
         "--no-growth", help="Skip Table III's memory-vs-scans curve (it simulates a long "
         "sequence).")] = False,
+    growth_scans: Annotated[str | None, typer.Option(
+        "--growth-scans", help="Scan counts of the growth curve, e.g. 100,300,1000 (default: "
+        "those; --quick: 4,7,10).")] = None,
 ) -> None:
     """Tables I-IV (sampling, encodings, memory, reconstruction) with the paper's numbers."""
     from panomap.bench.paper import run_paper_bench
@@ -31,8 +34,23 @@ def paper(
     if data is not None and not (Path(data) / "ground_truth" / "points.ply").is_file():
         raise DataError(f"{data}: has no ground_truth/points.ply; the tables need a simulated "
                         "city (panomap simulate) or no DATA to simulate one.")
+    from dataclasses import replace
+
+    from panomap.bench.experiments import FULL, QUICK
+    from panomap.errors import ConfigError
+
+    settings = QUICK if quick else FULL
+    if growth_scans is not None:
+        try:
+            counts = tuple(int(n) for n in growth_scans.split(","))
+        except ValueError:
+            counts = ()
+        if not counts or min(counts) < 1:
+            raise ConfigError(f"--growth-scans must be positive counts like 100,300,1000, not "
+                              f"'{growth_scans}'.")
+        settings = replace(settings, growth_scans=counts)
     out_dir = out if out is not None else _timestamped(Path("results"), "bench-paper-")
-    run_paper_bench(out_dir, data=data, quick=quick, growth=not no_growth)
+    run_paper_bench(out_dir, data=data, quick=quick, settings=settings, growth=not no_growth)
 
 
 def register(app: typer.Typer) -> None:
