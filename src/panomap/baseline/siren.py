@@ -81,12 +81,12 @@ def run_siren_baseline(data: Path, base: Config, out_dir: Path, sequence: str = 
     from panomap.eval.evaluate import evaluate_map
     from panomap.eval.ground_truth import load_gt_points
     from panomap.io import open_dataset
+    from panomap.io.preprocess import keyframe_indices
     from panomap.mesh.colour import nearest_labels
     from panomap.mesh.ply import read_semantic_ply
     from panomap.run import Run
     from panomap.scene import SceneMap
     from panomap.scene.normalize import make_normalizer
-    from panomap.scene.stream import keyframe_indices
 
     ds = open_dataset(data, sequence=sequence)
     norm = make_normalizer(base.scene.bounds_min_m, base.scene.bounds_max_m, ds.poses,

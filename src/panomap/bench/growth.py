@@ -43,9 +43,9 @@ def memory_growth(data: Path, scans: tuple[int, ...], tsdf_voxel_m: float = 0.1,
 
     from panomap.baseline.tsdf import BYTES_PER_VOXEL, _integrate_scan, _new_grid
     from panomap.io import open_dataset
+    from panomap.io.preprocess import thinned, usable_scan
     from panomap.scene.normalize import make_normalizer
     from panomap.scene.replay import ReplayMemory
-    from panomap.scene.stream import first_per_voxel, usable_scan
 
     cfg = load_config("cpu")
     ds = open_dataset(data)
@@ -66,7 +66,7 @@ def memory_growth(data: Path, scans: tuple[int, ...], tsdf_voxel_m: float = 0.1,
             pts = usable_scan(scan, cfg.data)[0]
             if len(pts):
                 _integrate_scan(vbg, pts.points, scan.pose, 256, 2, cfg.data.max_range_m, 4.0)
-                pts = pts.select(first_per_voxel(pts.points, s.keyframe_voxel_size_m))
+                pts = thinned(pts, s.keyframe_voxel_size_m)
                 xyz = pts.points_world()
                 xyz = xyz[norm.inside(xyz)].astype(np.float32)
                 n = len(xyz)
