@@ -36,6 +36,11 @@ def eval_command(
     with Console().status(f"evaluating {run.mesh_path} against the ground truth"):
         out = run.evaluate(gt, cfg.eval, device=device)
     print_results({"panomap": out}, f"eval {run.root}")
+    from panomap.eval.scene import UNLABELLED
+
+    if out["semantic"].get("label_source") == UNLABELLED:
+        Console().print("geometry only: the map was built from unlabelled scans, so there is "
+                        "no mIoU.")
     near = out["semantic_nearest_map_point"].get("miou")
     if near is not None:
         Console().print(f"mIoU by the nearest labelled map point instead of the head: "

@@ -29,7 +29,7 @@ def label_subset(gt_ids: np.ndarray, cfg: EvalConfig) -> np.ndarray:
 
 
 def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
-                 gt_ids: np.ndarray, label_fn: LabelFn, cfg: EvalConfig,
+                 gt_ids: np.ndarray, label_fn: LabelFn | None, cfg: EvalConfig,
                  memory: dict, label_source: str) -> dict:
     """Metrics of a mesh + labelling against the ground truth; ``memory`` is passed through."""
     n = cfg.num_sample_points
@@ -44,7 +44,7 @@ def evaluate_map(vertices: np.ndarray, faces: np.ndarray, gt_xyz: np.ndarray,
             cfg.prbonn_truncation_m, cfg.prbonn_truncation_m, n, cfg.seed)
     idx = label_subset(gt_ids, cfg)
     sem: dict = {"miou": None}
-    if len(idx):
+    if len(idx) and label_fn is not None:  # label_fn None: a geometry-only map, no classes
         gt, pred = gt_ids[idx], label_fn(gt_xyz[idx])
         sem = miou(gt, pred)
         # The paper's protocol (17 classes, absent ones count 0) next to ours (present classes).

@@ -10,7 +10,13 @@ import numpy as np
 
 from panomap.config import MeshConfig
 from panomap.errors import DataError
-from panomap.mesh.colour import label_colors, vertex_labels
+from panomap.mesh.colour import (
+    GEOMETRY_COLOURINGS,
+    geometry_colors,
+    label_colors,
+    map_is_labelled,
+    vertex_labels,
+)
 from panomap.mesh.extract import MeshResult, extract_mesh
 from panomap.mesh.grid import Grid, scene_grid
 from panomap.mesh.mask import MapMask
@@ -25,6 +31,7 @@ class SceneMesh:
     seconds: float  # extraction + colouring
     path: Path | None = None
     file_bytes: int = 0
+    color_by: str = "nearest"  # what coloured it: a labelled rule, or height / normal
 
 
 def grid_for_scene(scene, cfg: MeshConfig) -> Grid:
@@ -59,13 +66,21 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
                           coarse_factor=cfg.coarse_factor, safety=cfg.refine_safety,
                           chunk=cfg.query_chunk_points, tile_cells=cfg.tile_cells,
                           progress=progress, mask=map_mask(scene, cfg))
-    labels = (vertex_labels(result.vertices, cfg.color_by, scene, cfg.query_chunk_points)
-              if len(result.vertices) else np.zeros(0, np.uint8))
-    sm = SceneMesh(result, labels, grid, time.perf_counter() - t0)
+    color_by = cfg.color_by
+    if color_by not in GEOMETRY_COLOURINGS and not map_is_labelled(scene):
+        color_by = "height"  # unlabelled scans made this map: there is no class to colour by
+    if color_by in GEOMETRY_COLOURINGS:
+        labels = np.zeros(len(result.vertices), np.uint8)
+        colors = geometry_colors(result.vertices, result.faces, color_by)
+    else:
+        labels = (vertex_labels(result.vertices, color_by, scene, cfg.query_chunk_points)
+                  if len(result.vertices) else np.zeros(0, np.uint8))
+        colors = label_colors(labels)
+    sm = SceneMesh(result, labels, grid, time.perf_counter() - t0, color_by=color_by)
     if out_path is not None:
         sm.path = Path(out_path)
-        sm.file_bytes = write_semantic_ply(sm.path, result.vertices, result.faces,
-                                           label_colors(labels), labels)
+        sm.file_bytes = write_semantic_ply(sm.path, result.vertices, result.faces, colors,
+                                           labels)
     return sm
 
 
@@ -83,6 +98,7 @@ def summary_table(sm: SceneMesh):
         ("grid nodes (N_x+1, N_y+1, N_z+1)", f"{g.shape}"),
         ("N_x, N_z, Z_start (eqs. 16-17)", f"{g.n_x}, {g.n_z}, {g.z_start}"),
         ("SDF queries", f"{sm.mesh.num_queries:,} ({sm.mesh.num_queries / g.num_nodes:.1%})"),
+        ("coloured by", sm.color_by),
         ("time (s)", f"{sm.seconds:.1f}"),
         ("file size (MB)", f"{sm.file_bytes / 1e6:.2f}"),
     ):
