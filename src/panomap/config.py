@@ -136,8 +136,9 @@ class MeshConfig(Section):
     """Marching cubes on the paper's anisotropic grid (see panomap.mesh)."""
 
     resolution_m: float = Field(0.2, gt=0.0, description="Marching-cubes cell size.")
-    color_by: Literal["nearest", "field"] = Field(
-        "nearest", description="Vertex class: nearest labelled map point, or the semantic head."
+    color_by: Literal["nearest", "field", "height", "normal"] = Field(
+        "nearest", description="Vertex class: nearest labelled map point, or the semantic head; "
+        "or no class, coloured by height or normal (a map without labels falls back to height)."
     )
     coarse_to_fine: bool = Field(True, description="Refine only cells near the zero level.")
     coarse_factor: int = Field(8, ge=1, description="Coarsest step in cells; a power of two.")
@@ -179,6 +180,22 @@ class InstanceConfig(Section):
     min_width_m: float = Field(1.7, gt=0.0)
     min_height_m: float = Field(1.4, gt=0.0)
     box_margin_m: float = Field(0.2, ge=0.0, description="Scene faces this near a box go.")
+
+
+class OdometryConfig(Section):
+    """``map --odometry kiss-icp``: poses estimated from the scans (see panomap.odometry)."""
+
+    min_range_m: float = Field(1.5, ge=0.0, description="KISS-ICP ignores closer returns.")
+    max_range_m: float = Field(80.0, gt=0.0, description="KISS-ICP ignores farther returns.")
+    voxel_size_m: float | None = Field(
+        None, gt=0.0, description="KISS-ICP's map voxel; None = max_range_m / 100, as it does.")
+    deskew: bool = Field(False, description="Motion-compensate with per-point times (needs "
+                         "them; simulated and KITTI scans are already deskewed).")
+    max_correction_m: float = Field(
+        2.0, gt=0.0, description="A scan whose ICP result moves further than this from the "
+        "constant-velocity guess did not converge.")
+    max_correction_deg: float = Field(20.0, gt=0.0, description="The same, in rotation.")
+    min_points: int = Field(100, ge=1, description="Fewer returns in range: cannot register.")
 
 
 class SimConfig(Section):
@@ -236,6 +253,7 @@ class Config(Section):
     instance: InstanceConfig = _preset_default("instance", InstanceConfig)
     prior: PriorConfig = _preset_default("prior", PriorConfig)
     sim: SimConfig = _preset_default("sim", SimConfig)
+    odometry: OdometryConfig = _preset_default("odometry", OdometryConfig)
 
 
 def _section_fields(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
