@@ -36,7 +36,8 @@ class DataConfig(Section):
 class ModelConfig(Section):
     """The scene model: an encoding feeding an SDF MLP and a parallel semantic MLP."""
 
-    encoding: Literal["fourier", "positional", "learnable_fourier", "none"] = "fourier"
+    encoding: Literal["fourier", "positional", "learnable_fourier", "none", "hash_grid",
+                      "sparse_grid"] = "fourier"
     fourier_sigma: float = Field(
         8.0, gt=0.0, description="Std of B in cycles per unit of the normalised cube [-1,1]^3."
     )
@@ -48,6 +49,18 @@ class ModelConfig(Section):
     semantic_num_hidden_layers: int = Field(4, ge=1, description="Hidden layers, semantic MLP.")
     activation: Literal["relu", "sine"] = "relu"
     num_classes: int = Field(20, ge=2)
+    # Local-feature encodings (hash_grid, sparse_grid): see panomap.scene.hash_grid / sparse_grid.
+    grid_levels: int = Field(10, ge=1, description="Resolution levels of the feature grid.")
+    grid_coarsest_cell_m: float = Field(3.2, gt=0.0, description="Cell size of the coarsest level.")
+    grid_finest_cell_m: float = Field(0.1, gt=0.0, description="Cell size of the finest level.")
+    grid_log2_table_size: int = Field(17, ge=8, le=24, description="Rows per level, log2.")
+    grid_features_per_level: int = Field(2, ge=1, description="Features per grid node.")
+    grid_sparse_band_m: float = Field(
+        0.4, gt=0.0, description="sparse_grid: allocate nodes this close to observed points."
+    )
+    save_dtype: Literal["float32", "float16"] = Field(
+        "float32", description="Precision of the saved grid features (the query map's size)."
+    )
 
 
 class SamplingConfig(Section):
@@ -83,6 +96,15 @@ class SamplingConfig(Section):
     replay_voxel_size_m: float = Field(0.2, gt=0.0)
     replay_points_per_voxel: int = Field(4, ge=1, description="Reservoir size per voxel.")
     replay_max_points: int = Field(2_000_000, ge=1, description="Hard cap of the replay memory.")
+    ray_near_samples: int = Field(0, ge=0, description="Ray samples near each hit (0 = off).")
+    ray_free_samples: int = Field(0, ge=0, description="Free-space ray samples per hit.")
+    ray_near_sigma_m: float = Field(0.15, gt=0.0, description="Std of the near ray offsets.")
+    ray_points_per_iter: int | None = Field(
+        None, ge=1, description="Surface points whose rays are sampled; None = all of N_g."
+    )
+    ray_normal_correction: bool = Field(
+        False, description="Near targets = offset x |cos| to the normal (tangent-plane distance)."
+    )
 
     @model_validator(mode="after")
     def _fractions_sum_to_one(self) -> SamplingConfig:
@@ -109,6 +131,17 @@ class LossConfig(Section):
         50.0, gt=0.0, description="alpha of psi = exp(-alpha |F|), F in metres."
     )
     semantic_weight: float = Field(0.1, ge=0.0)
+    ray_weight: float = Field(0.0, ge=0.0, description="BCE on the ray samples (SHINE/PIN-SLAM).")
+    ray_sigmoid_scale_m: float = Field(
+        0.08, gt=0.0, description="s of the BCE between sigmoid(F/s) and sigmoid(target/s)."
+    )
+    gradient: Literal["analytic", "finite_difference"] = Field(
+        "analytic", description="SDF gradient for the eikonal/normal terms (FD: no 2nd backward)."
+    )
+    finite_difference_step_m: float = Field(0.05, gt=0.0, description="Central-difference step.")
+    normal_points_per_iter: int | None = Field(
+        None, ge=0, description="Surface points that get the normal term; None = all."
+    )
 
 
 class TrainConfig(Section):
@@ -121,6 +154,9 @@ class TrainConfig(Section):
     seed: int = 0
     device: Literal["auto", "cpu", "cuda"] = "auto"
     num_threads: int | None = Field(None, ge=1, description="torch CPU threads; None = torch's.")
+    export_points_voxel_m: float | None = Field(
+        None, gt=0.0, description="Map points kept in the query map: one per voxel; None = all."
+    )
 
 
 class SceneConfig(Section):

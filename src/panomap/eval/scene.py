@@ -16,15 +16,12 @@ UNLABELLED = "none: the map was built from unlabelled scans, so only its geometr
 
 
 def panomap_memory(scene, model_file: Path) -> dict:
-    """The map is the network's parameters; the replay points are listed separately."""
-    xyz, ids = scene.map_points()
-    return {
-        "map_bytes": int(scene.model_bytes),
-        "what": "scene model parameters (float32)",
-        "scene_model_file_bytes": Path(model_file).stat().st_size,
-        "replay_points": int(len(xyz)),
-        "replay_points_bytes": int(xyz.nbytes + ids.nbytes),
-    }
+    """The query map and the mapping state (see panomap.scene.memory), and the file's size."""
+    from panomap.scene.memory import map_memory
+
+    out = map_memory(scene, scene.stats)
+    out["scene_model_file_bytes"] = Path(model_file).stat().st_size
+    return out
 
 
 def nearest_map_point_miou(scene, gt_xyz: np.ndarray, gt_ids: np.ndarray,

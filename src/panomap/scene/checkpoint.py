@@ -60,7 +60,9 @@ def save_scene_model(
     blob = {
         "format": 1,
         "model_config": model_config,
-        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "state_dict": (model.export_state_dict(model_config.get("save_dtype", "float32"))
+                       if hasattr(model, "export_state_dict")
+                       else {k: v.detach().cpu() for k, v in model.state_dict().items()}),
         "normalizer": normalizer_state,
         "map_xyz_m": map_xyz_m,
         "map_train_ids": map_train_ids,

@@ -54,7 +54,19 @@ class IdentityEncoding(nn.Module):
         return p
 
 
-def make_encoding(cfg: ModelConfig, seed: int = 0) -> nn.Module:
+LOCAL_ENCODINGS = ("hash_grid", "sparse_grid")
+
+
+def make_encoding(cfg: ModelConfig, half_extent_m: float = 1.0, seed: int = 0) -> nn.Module:
+    """The encoding ``cfg.encoding`` names; the grids need the cube's size in metres."""
+    if cfg.encoding == "hash_grid":
+        from panomap.scene.hash_grid import hash_grid_from_config
+
+        return hash_grid_from_config(cfg, half_extent_m, seed=seed)
+    if cfg.encoding == "sparse_grid":
+        from panomap.scene.sparse_grid import sparse_grid_from_config
+
+        return sparse_grid_from_config(cfg, half_extent_m, seed=seed)
     if cfg.encoding == "fourier":
         return FourierEncoding(cfg.num_frequencies, cfg.fourier_sigma, learnable=False, seed=seed)
     if cfg.encoding == "learnable_fourier":

@@ -30,6 +30,25 @@ def _sdf_and_grad(model: SceneModel, p_unit: torch.Tensor) -> tuple[torch.Tensor
     return f, g / model.half_extent_m
 
 
+_AXES = torch.eye(3)
+
+
+def fd_gradient(model: SceneModel, p_unit: torch.Tensor, step_m: float) -> torch.Tensor:
+    """Central-difference gradient of F w.r.t. world metres at ``p_unit`` (M,3): six plain
+    forward passes instead of a double backward through the grid (BENCHMARKS.md "Hash grid")."""
+    h = step_m / float(model.half_extent_m)
+    e = _AXES.to(p_unit) * h
+    probes = torch.cat([p_unit + e[i] for i in range(3)] + [p_unit - e[i] for i in range(3)])
+    f = model.sdf_m(probes).view(6, -1)
+    return (f[:3] - f[3:]).T / (2.0 * step_m)
+
+
+def ray_bce(f_m: torch.Tensor, target_m: torch.Tensor, scale_m: float) -> torch.Tensor:
+    """BCE between sigmoid(F/s) and sigmoid(target/s): SHINE-Mapping's loss, which trusts the
+    sign everywhere but the distance only near the surface, where the projective target is good."""
+    return F.binary_cross_entropy_with_logits(f_m / scale_m, torch.sigmoid(target_m / scale_m))
+
+
 def scene_loss(
     model: SceneModel,
     surf_xyz: torch.Tensor,
@@ -37,6 +56,8 @@ def scene_loss(
     surf_label: torch.Tensor,
     off_xyz: torch.Tensor,
     cfg: LossConfig,
+    ray_xyz: torch.Tensor | None = None,
+    ray_target_m: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """Total loss and its terms. Off-surface points after the first ``eikonal_points_per_iter``
     skip the eikonal term, so they need one forward pass and no double backward."""
@@ -45,13 +66,43 @@ def scene_loss(
     # The off-surface points arrive ordered global | local | near: take the eikonal subset
     # evenly across the layers.
     perm = torch.randperm(len(off_xyz), device=off_xyz.device)
-    off_grad, off_plain = off_xyz[perm[:n_eik]], off_xyz[perm[n_eik:]]
+    if cfg.gradient == "finite_difference":
+        terms, f_surf = _fd_terms(model, surf_xyz, surf_normal, off_xyz[perm[:n_eik]], off_xyz,
+                                  cfg)
+        logits = terms.pop("_logits")
+    else:
+        terms, f_surf = _analytic_terms(model, surf_xyz, surf_normal, off_xyz[perm[:n_eik]],
+                                        off_xyz[perm[n_eik:]], cfg)
+        logits = None
+    if ray_xyz is not None and len(ray_xyz) and cfg.ray_weight > 0:
+        terms["ray"] = ray_bce(model.sdf_m(ray_xyz), ray_target_m, cfg.ray_sigmoid_scale_m)
+    labelled = surf_label > 0
+    if cfg.semantic_weight > 0 and bool(labelled.any()):
+        logits = (model.semantic_logits(surf_xyz[labelled]) if logits is None
+                  else logits[labelled])
+        terms["sem"] = F.cross_entropy(logits, surf_label[labelled].long())
+    else:
+        terms["sem"] = f_surf.new_zeros(())
+    weights = {
+        "eik": cfg.eikonal_weight, "surf": cfg.surface_weight, "normal": cfg.normal_weight,
+        "off": cfg.off_surface_weight, "sem": cfg.semantic_weight, "ray": cfg.ray_weight,
+    }
+    total = sum(weights[k] * v for k, v in terms.items())
+    return total, {k: float(v.detach()) for k, v in terms.items()}
 
+
+def _psi(f_off: torch.Tensor, cfg: LossConfig, like: torch.Tensor) -> torch.Tensor:
+    if len(f_off) == 0 or cfg.off_surface_weight == 0:
+        return like.new_zeros(())
+    return torch.exp(-cfg.off_surface_alpha_per_m * f_off.abs()).mean()
+
+
+def _analytic_terms(model, surf_xyz, surf_normal, off_grad, off_plain, cfg):
+    """The paper's terms with autograd gradients (one double backward)."""
     f_grad, g = _sdf_and_grad(model, torch.cat([surf_xyz, off_grad]))
     ns = len(surf_xyz)
     f_surf, g_surf = f_grad[:ns], g[:ns]
     f_off = torch.cat([f_grad[ns:], model.sdf_m(off_plain)]) if len(off_plain) else f_grad[ns:]
-
     terms = {
         "eik": (g.norm(dim=-1) - 1.0).abs().mean(),
         "surf": f_surf.abs().mean(),
@@ -59,15 +110,25 @@ def scene_loss(
         "off": torch.exp(-cfg.off_surface_alpha_per_m * f_off.abs()).mean()
         if len(f_off) else f_surf.new_zeros(()),
     }
-    labelled = surf_label > 0
-    if cfg.semantic_weight > 0 and bool(labelled.any()):
-        logits = model.semantic_logits(surf_xyz[labelled])
-        terms["sem"] = F.cross_entropy(logits, surf_label[labelled].long())
-    else:
-        terms["sem"] = f_surf.new_zeros(())
-    weights = {
-        "eik": cfg.eikonal_weight, "surf": cfg.surface_weight, "normal": cfg.normal_weight,
-        "off": cfg.off_surface_weight, "sem": cfg.semantic_weight,
+    return terms, f_surf
+
+
+def _fd_terms(model, surf_xyz, surf_normal, eik_xyz, off_xyz, cfg):
+    """The same terms with central-difference gradients; the semantic logits come from the
+    surface points' one encoding pass."""
+    f_surf, logits = model.sdf_and_logits(surf_xyz)
+    n_norm = len(surf_xyz) if cfg.normal_points_per_iter is None else cfg.normal_points_per_iter
+    n_norm = min(n_norm, len(surf_xyz)) if cfg.normal_weight > 0 else 0
+    probe = torch.cat([eik_xyz, surf_xyz[:n_norm]])
+    g = fd_gradient(model, probe, cfg.finite_difference_step_m) if len(probe) else None
+    zero = f_surf.new_zeros(())
+    terms = {
+        "eik": (g.norm(dim=-1) - 1.0).abs().mean() if g is not None else zero,
+        "surf": f_surf.abs().mean(),
+        "normal": (1.0 - F.cosine_similarity(g[len(eik_xyz):], surf_normal[:n_norm],
+                                             dim=-1)).mean() if n_norm else zero,
+        "off": _psi(model.sdf_m(off_xyz) if cfg.off_surface_weight > 0 else off_xyz[:0, 0],
+                    cfg, f_surf),
+        "_logits": logits,
     }
-    total = sum(weights[k] * v for k, v in terms.items())
-    return total, {k: float(v.detach()) for k, v in terms.items()}
+    return terms, f_surf

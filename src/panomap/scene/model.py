@@ -1,7 +1,10 @@
 """The scene model: encoding -> SDF MLP, and a parallel semantic MLP of the same kind.
 
 The SDF MLP works in the normalised cube; ``half_extent_m`` (a buffer, saved with the weights)
-turns its output into metres, so losses and the query API speak metres.
+turns its output into metres, so losses and the query API speak metres. A global encoding
+(Fourier, positional, none) gives an output in cube units, scaled by ``half_extent_m``; a local
+feature grid (hash_grid, sparse_grid) learns metres directly, because its fine levels only ever
+see centimetres and a x100 output scale would make their steps a hundred times too large.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import torch
 from torch import nn
 
 from panomap.config import ModelConfig
-from panomap.scene.encoding import make_encoding
+from panomap.scene.encoding import LOCAL_ENCODINGS, make_encoding
 
 
 class Sine(nn.Module):
@@ -47,7 +50,7 @@ def mlp(in_dim: int, hidden: int, layers: int, out_dim: int, activation: str) ->
 class SceneModel(nn.Module):
     def __init__(self, cfg: ModelConfig, half_extent_m: float, seed: int = 0):
         super().__init__()
-        self.encoding = make_encoding(cfg, seed=seed)
+        self.encoding = make_encoding(cfg, half_extent_m, seed=seed)
         d = self.encoding.out_dim
         self.sdf_net = mlp(d, cfg.hidden_dim, cfg.num_hidden_layers, 1, cfg.activation)
         self.semantic_net = mlp(
@@ -55,15 +58,37 @@ class SceneModel(nn.Module):
             cfg.activation,
         )
         self.register_buffer("half_extent_m", torch.tensor(float(half_extent_m)))
+        self.save_dtype = cfg.save_dtype
+        self.output_scale_m = 1.0 if cfg.encoding in LOCAL_ENCODINGS else float(half_extent_m)
 
     def sdf_m(self, p_unit: torch.Tensor) -> torch.Tensor:
         """Signed distance in metres (positive outside, i.e. on the sensor's side)."""
-        return self.sdf_net(self.encoding(p_unit)).squeeze(-1) * self.half_extent_m
+        return self.sdf_net(self.encoding(p_unit)).squeeze(-1) * self.output_scale_m
 
     def semantic_logits(self, p_unit: torch.Tensor) -> torch.Tensor:
         return self.semantic_net(self.encoding(p_unit))
 
+    def sdf_and_logits(self, p_unit: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Both heads from one encoding pass (the grid lookup is the expensive part)."""
+        h = self.encoding(p_unit)
+        return self.sdf_net(h).squeeze(-1) * self.output_scale_m, self.semantic_net(h)
 
-def model_bytes(model: nn.Module) -> int:
-    """Bytes of the fp32 state_dict (parameters and buffers)."""
-    return int(sum(t.numel() * 4 for t in model.state_dict().values()))
+
+    def export_state_dict(self, save_dtype: str = "float32") -> dict[str, torch.Tensor]:
+        """The weights as saved in the query map: the grid features in ``save_dtype`` (half
+        precision halves the map; features are small numbers near 1e-2, well inside fp16's
+        range), everything else as trained. Loading casts back to float32."""
+        out = {k: v.detach().cpu() for k, v in self.state_dict().items()}
+        if save_dtype == "float16" and "encoding.table" in out:
+            out["encoding.table"] = out["encoding.table"].to(torch.float16)
+        return out
+
+
+def model_bytes(model: nn.Module, save_dtype: str | None = None) -> int:
+    """Bytes of the weights as saved (parameters and buffers; grid features in ``save_dtype``,
+    by default the model config's)."""
+    if isinstance(model, SceneModel):
+        state = model.export_state_dict(save_dtype or model.save_dtype)
+    else:
+        state = model.state_dict()
+    return int(sum(t.numel() * t.element_size() for t in state.values()))

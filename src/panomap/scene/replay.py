@@ -36,16 +36,36 @@ class ReplayMemory:
         self.per_voxel = per_voxel
         self.max_points = max_points
         self.data = _empty()
+        # The sensor position of every keyframe (row = keyframe number): 12 bytes a keyframe
+        # give each point its ray, for the ray samples, instead of 12 bytes a point.
+        self.origins = np.zeros((0, 3), dtype=np.float32)
 
     def __len__(self) -> int:
         return int(self.data["xyz"].shape[0])
 
     @property
     def nbytes(self) -> int:
-        return int(sum(a.nbytes for a in self.data.values()))
+        return int(sum(a.nbytes for a in self.data.values()) + self.origins.nbytes)
+
+    def set_origin(self, keyframe: int, origin_m: np.ndarray) -> None:
+        """Record where keyframe ``keyframe`` was seen from."""
+        if keyframe >= len(self.origins):
+            grown = np.zeros((keyframe + 1, 3), dtype=np.float32)
+            grown[: len(self.origins)] = self.origins
+            self.origins = grown
+        self.origins[keyframe] = origin_m
+
+    def with_origins(self) -> dict[str, np.ndarray]:
+        """The points with an ``origin`` array (their keyframe's sensor position)."""
+        kf = self.data["keyframe"]
+        if len(kf) and int(kf.max()) >= len(self.origins):
+            raise ValueError("the replay memory has points of keyframes with no recorded origin")
+        return {**self.data, "origin": self.origins[kf] if len(kf) else np.zeros((0, 3),
+                                                                                 np.float32)}
 
     def insert(self, points: dict[str, np.ndarray], rng: np.random.Generator) -> None:
         """Add one keyframe (a dict with xyz, normal, label, near_instance, keyframe)."""
+        points = {k: v for k, v in points.items() if k in FIELDS}
         n = len(points["xyz"])
         new = {k: np.asarray(points[k], dtype=FIELDS[k][0]) for k in points}
         new["key"] = rng.random(n, dtype=np.float32)
@@ -79,7 +99,10 @@ class ReplayMemory:
 
     def state_dict(self) -> dict:
         # Only the points: the quota is recomputed from the config's per_voxel on every insert.
-        return {k: v.copy() for k, v in self.data.items()}
+        return {**{k: v.copy() for k, v in self.data.items()}, "origins": self.origins.copy()}
 
     def load_state_dict(self, state: dict) -> None:
         self.data = {k: np.asarray(state[k], dtype=FIELDS[k][0]) for k in FIELDS}
+        origins = state.get("origins")
+        self.origins = (np.zeros((0, 3), np.float32) if origins is None
+                        else np.asarray(origins, np.float32).reshape(-1, 3))

@@ -10,6 +10,14 @@ Off-surface, three layers in the normalised cube (proportions lambda_g, lambda_l
 global uniform in [-1,1]^3; local uniform in the current local bounds b_l, b_u of eq. (11);
 near-surface pairs p + h and p - h around batch surface points, h ~ N(0, sigma_h) with sigma_h in
 metres. A layer with proportion 0 is switched off.
+
+Ray samples (SHINE-Mapping / PIN-SLAM style free-space supervision, off unless
+``ray_near_samples`` or ``ray_free_samples`` > 0): for surface points of the batch, points on the
+sensor ray through them, ``ray_near_samples`` at a signed offset d ~ N(0, ray_near_sigma_m) from
+the hit (d > 0 towards the sensor) and ``ray_free_samples`` uniformly between the sensor and the
+hit. Their target is the projective distance to the hit along the ray; with
+``ray_normal_correction`` the near ones take d |n . r| instead, the distance to the hit's tangent
+plane, which is what the SDF is on a plane seen at a grazing angle (a road at 20 m).
 """
 
 from __future__ import annotations
@@ -29,6 +37,8 @@ class Batch:
     surf_label: np.ndarray  # (Ns,) uint8
     off_xyz: np.ndarray  # (No,3) unit cube, ordered global | local | near
     counts: dict[str, int]
+    ray_xyz: np.ndarray | None = None  # (Nr,3) unit cube, samples on sensor rays
+    ray_target_m: np.ndarray | None = None  # (Nr,) projective signed distance, metres
 
 
 def layer_counts(total: int, cfg: SamplingConfig) -> dict[str, int]:
@@ -41,11 +51,16 @@ def layer_counts(total: int, cfg: SamplingConfig) -> dict[str, int]:
 
 
 class Pool:
-    """Points to draw from: concatenated arrays plus index lists for the sub-pools."""
+    """Points to draw from: concatenated arrays plus index lists for the sub-pools.
+
+    With an ``origin`` array (the sensor position each point was seen from) in both dicts, the
+    pool can also give ray samples."""
 
     def __init__(self, memory: dict[str, np.ndarray], newest: dict[str, np.ndarray]):
         self.n_old = len(memory["xyz"])
         keys = ("xyz", "normal", "label", "near_instance")
+        if "origin" in memory and "origin" in newest:
+            keys += ("origin",)
         self.arrays = {k: np.concatenate([memory[k], newest[k]]) for k in keys}
         n = len(self.arrays["xyz"])
         self.new_idx = np.arange(self.n_old, n)
@@ -101,4 +116,35 @@ class Sampler:
         a = pool.arrays
         surf = self.norm.to_unit(a["xyz"][idx])
         off, off_counts = self.off_surface(surf, local_lo, local_hi, rng)
-        return Batch(surf, a["normal"][idx], a["label"][idx], off, {**counts, **off_counts})
+        batch = Batch(surf, a["normal"][idx], a["label"][idx], off, {**counts, **off_counts})
+        if "origin" in a and self.cfg.ray_near_samples + self.cfg.ray_free_samples > 0:
+            n = min(len(idx), self.cfg.ray_points_per_iter or len(idx))
+            pick = idx[:n] if n == len(idx) else idx[rng.choice(len(idx), n, replace=False)]
+            xyz, target = self.ray_samples(a["xyz"][pick], a["origin"][pick], a["normal"][pick],
+                                           rng)
+            batch.ray_xyz, batch.ray_target_m = self.norm.to_unit(xyz), target
+            batch.counts["ray"] = len(target)
+        return batch
+
+    def ray_samples(self, hit: np.ndarray, origin: np.ndarray, normal: np.ndarray,
+                    rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """World points on the rays origin -> hit and their signed distance targets (metres)."""
+        c = self.cfg
+        ray = hit.astype(np.float64) - origin
+        length = np.linalg.norm(ray, axis=1, keepdims=True)
+        d = ray / np.maximum(length, 1e-9)
+        parts, targets = [], []
+        if c.ray_near_samples:
+            off = rng.normal(0.0, c.ray_near_sigma_m, (len(hit), c.ray_near_samples))
+            off = np.minimum(off, length - 1e-3)  # never behind the sensor
+            parts.append((hit[:, None, :] - off[..., None] * d[:, None, :]).reshape(-1, 3))
+            scale = np.abs(np.sum(normal * d, axis=1, keepdims=True)) if c.ray_normal_correction \
+                else 1.0
+            targets.append((off * scale).reshape(-1))
+        if c.ray_free_samples:
+            # Uniform between the sensor and the near band; the target is the distance left.
+            stop = np.maximum(length - 2.0 * c.ray_near_sigma_m, 0.0)
+            t = rng.random((len(hit), c.ray_free_samples)) * stop
+            parts.append((origin[:, None, :] + t[..., None] * d[:, None, :]).reshape(-1, 3))
+            targets.append((length - t).reshape(-1))
+        return np.concatenate(parts), np.concatenate(targets).astype(np.float32)

@@ -28,6 +28,7 @@ class SceneMap:
         map_train_ids: np.ndarray,
         device: torch.device | None = None,
         chunk_points: int = 65_536,
+        stats: dict | None = None,
     ):
         self.device = device or torch.device("cpu")
         self.model = model.to(self.device).eval()
@@ -35,6 +36,7 @@ class SceneMap:
         self._map_xyz = np.asarray(map_xyz_m, dtype=np.float32)
         self._map_ids = np.asarray(map_train_ids, dtype=np.uint8)
         self.chunk_points = chunk_points
+        self.stats = dict(stats or {})  # the training summary saved with the map
 
     @classmethod
     def load(cls, run_dir: str | Path, device: torch.device | str | None = None) -> SceneMap:
@@ -47,7 +49,8 @@ class SceneMap:
         model = SceneModel(cfg, normalizer.half_extent_m)
         load_weights(model, blob["state_dict"], path)
         dev = torch.device(device) if device is not None else None
-        return cls(model, normalizer, blob["map_xyz_m"], blob["map_train_ids"], device=dev)
+        return cls(model, normalizer, blob["map_xyz_m"], blob["map_train_ids"], device=dev,
+                   stats=blob.get("stats"))
 
     @property
     def bounds_min_m(self) -> np.ndarray:

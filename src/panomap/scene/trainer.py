@@ -29,7 +29,7 @@ from panomap.scene.checkpoint import (
 from panomap.scene.losses import scene_loss
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
-from panomap.scene.replay import ReplayMemory
+from panomap.scene.replay import ReplayMemory, voxel_hash
 from panomap.scene.sampling import Pool, Sampler
 from panomap.scene.stream import iter_keyframes
 
@@ -72,19 +72,27 @@ class Trainer:
             torch.from_numpy(b.surf_label).to(dev),
             torch.from_numpy(b.off_xyz).to(dev),
             self.cfg.loss,
+            None if b.ray_xyz is None else torch.from_numpy(b.ray_xyz).to(dev),
+            None if b.ray_target_m is None else torch.from_numpy(b.ray_target_m).to(dev),
         )
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         self.opt.step()
         self.stats["train_s"] += time.perf_counter() - t0
         self.stats["iterations"] += 1
-        self.stats["points"] += len(b.surf_xyz) + len(b.off_xyz)
+        self.stats["points"] += len(b.surf_xyz) + len(b.off_xyz) + b.counts.get("ray", 0)
         self.stats["last_terms"] = terms
         return terms
 
     def train_keyframe(self, kf) -> None:
+        self.memory.set_origin(kf.number, kf.sensor_m)
+        if len(kf.xyz) and hasattr(self.model.encoding, "allocate"):  # a sparse grid grows
+            self.model.encoding.allocate(torch.from_numpy(self.norm.to_unit(kf.xyz)).to(self.device))
         if len(kf.xyz):  # a scan with no usable points only moves the stream on
-            pool = Pool(self.memory.data, kf.as_points())
+            newest = kf.as_points()
+            if self.uses_rays:
+                newest["origin"] = np.broadcast_to(kf.sensor_m.astype(np.float32), kf.xyz.shape)
+            pool = Pool(self.memory_points(), newest)
             lo, hi = self.norm.unit_box(kf.xyz.min(axis=0), kf.xyz.max(axis=0))
             for _ in range(self.cfg.train.iterations_per_keyframe):
                 self.step(pool, lo, hi)
@@ -99,8 +107,8 @@ class Trainer:
         total = self.cfg.train.final_iterations
         if self.final_done >= total or len(self.memory) == 0:
             return
-        empty = {k: v[:0] for k, v in self.memory.data.items()}
-        pool = Pool(self.memory.data, empty)
+        memory = self.memory_points()
+        pool = Pool(memory, {k: v[:0] for k, v in memory.items()})
         xyz = self.memory.data["xyz"]
         lo, hi = self.norm.unit_box(xyz.min(axis=0), xyz.max(axis=0))
         every = self.cfg.train.checkpoint_every_keyframes * self.cfg.train.iterations_per_keyframe
@@ -112,6 +120,15 @@ class Trainer:
                 bar.set_postfix_str(self.postfix(), refresh=False)
             if self.final_done % every == 0:
                 self.save_checkpoint()
+
+    @property
+    def uses_rays(self) -> bool:
+        s = self.cfg.sampling
+        return s.ray_near_samples + s.ray_free_samples > 0 and self.cfg.loss.ray_weight > 0
+
+    def memory_points(self) -> dict[str, np.ndarray]:
+        """The replay memory, with each point's ray origin when the ray samples need it."""
+        return self.memory.with_origins() if self.uses_rays else self.memory.data
 
     def postfix(self) -> str:
         t = self.stats["last_terms"]
@@ -173,11 +190,24 @@ class Trainer:
         if self.device.type == "cuda" and "cuda" in state["rng"]:
             torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
 
-    def export(self) -> Path:
+    def export_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The map points the query map keeps for the mesher's mask and nearest-label colours:
+        the replay memory, thinned to one point per ``train.export_points_voxel_m``."""
         d = self.memory.data
+        voxel = self.cfg.train.export_points_voxel_m
+        if voxel is None or len(d["xyz"]) == 0:
+            return d["xyz"].copy(), d["label"].copy()
+        # Prefer a labelled point in each voxel, so thinning does not lose colours.
+        order = np.argsort(d["label"] == 0, kind="stable")
+        _, first = np.unique(voxel_hash(d["xyz"][order], voxel), return_index=True)
+        keep = np.sort(order[first])
+        return d["xyz"][keep].copy(), d["label"][keep].copy()
+
+    def export(self) -> Path:
+        xyz, ids = self.export_points()
         return save_scene_model(
             self.run_dir, self.model, self.cfg.model.model_dump(mode="json"),
-            self.norm.state_dict(), d["xyz"].copy(), d["label"].copy(), self.summary(),
+            self.norm.state_dict(), xyz, ids, self.summary(),
         )
 
     def summary(self) -> dict:
@@ -187,6 +217,14 @@ class Trainer:
             "train_s": s["train_s"], "points_per_s": s["points"] / max(s["train_s"], 1e-9),
             "dropped_out_of_bounds": s["dropped_out_of_bounds"],
             "removed_dynamic": s["removed_dynamic"], "replay_points": len(self.memory),
-            "replay_bytes": self.memory.nbytes, "model_bytes": model_bytes(self.model),
+            "replay_bytes": self.memory.nbytes,
+            "optimizer_bytes": _optimizer_bytes(self.opt),
+            "model_bytes": model_bytes(self.model, self.cfg.model.save_dtype),
             "half_extent_m": self.norm.half_extent_m, "loss_terms": s["last_terms"],
         }
+
+
+def _optimizer_bytes(opt: torch.optim.Optimizer) -> int:
+    """Bytes of the optimiser's state tensors (Adam: two moments per parameter)."""
+    return int(sum(v.numel() * v.element_size() for st in opt.state.values()
+                   for v in st.values() if torch.is_tensor(v)))

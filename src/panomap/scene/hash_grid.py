@@ -1,0 +1,87 @@
+"""A multi-resolution hash grid (instant-NGP, Müller et al. 2022) in pure torch.
+
+``levels`` grids with cells from ``coarsest_cell_m`` down to ``finest_cell_m`` (geometric
+steps), each holding ``features`` numbers per node in a table of ``2**log2_table_size`` rows.
+A level whose nodes all fit in its table is indexed densely (no collisions); finer levels hash
+the node's integer coordinates with instant-NGP's primes. The feature of a point is the
+trilinear blend of its cell's 8 corners, per level, concatenated over the levels.
+
+The table size is fixed, so the map's memory does not grow with the scene (the paper's
+constant-memory claim), while the fine levels give the field local capacity at 10 cm that one
+global Fourier MLP lacks.
+
+Measured on this CPU (BENCHMARKS.md "Hash grid"): a bit mask costs 1/17 of ``torch.remainder``
+on int64 hashes, and ``index_select`` 1/3.5 of advanced indexing, so both are used here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+# instant-NGP's spatial-hash primes (the first is 1, so x needs no multiply).
+_PRIMES = (1, 2_654_435_761, 805_459_861)
+_CORNERS = torch.tensor([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+
+
+def level_cells_m(levels: int, coarsest_cell_m: float, finest_cell_m: float) -> np.ndarray:
+    """Cell size per level, coarse to fine, in geometric steps."""
+    if levels == 1:
+        return np.array([finest_cell_m])
+    return np.geomspace(coarsest_cell_m, finest_cell_m, levels)
+
+
+class HashGridEncoding(nn.Module):
+    """Features of points in the unit cube [-1,1]^3 (``half_extent_m`` metres per unit)."""
+
+    def __init__(self, half_extent_m: float, levels: int, coarsest_cell_m: float,
+                 finest_cell_m: float, log2_table_size: int, features: int, seed: int = 0,
+                 init_scale: float = 1e-4):
+        super().__init__()
+        self.levels, self.features = int(levels), int(features)
+        self.table_size = 1 << int(log2_table_size)
+        cells_m = level_cells_m(levels, coarsest_cell_m, finest_cell_m)
+        # Cells per unit of the cube; nodes per axis span [-1, 1] plus one for the far corner.
+        res = np.ceil(2.0 * half_extent_m / cells_m).astype(np.int64)
+        dense = (res + 1) ** 3 <= self.table_size
+        self.register_buffer("resolution", torch.from_numpy(res), persistent=False)
+        self.register_buffer("dense", torch.from_numpy(dense), persistent=False)
+        self.register_buffer("offsets", torch.arange(levels) * self.table_size, persistent=False)
+        gen = torch.Generator().manual_seed(seed)
+        table = (torch.rand(levels * self.table_size, features, generator=gen) * 2 - 1)
+        self.table = nn.Parameter(table * init_scale)
+        self.out_dim = self.levels * self.features
+
+    def corner_index(self, ijk: torch.Tensor) -> torch.Tensor:
+        """Rows of the flat table for integer nodes ``ijk`` (L, N, 8, 3) -> (L, N, 8)."""
+        res1 = (self.resolution + 1).view(-1, 1, 1)
+        dense_idx = ijk[..., 0] + res1 * (ijk[..., 1] + res1 * ijk[..., 2])
+        h = ijk[..., 0] ^ (ijk[..., 1] * _PRIMES[1]) ^ (ijk[..., 2] * _PRIMES[2])
+        hashed = h & (self.table_size - 1)
+        idx = torch.where(self.dense.view(-1, 1, 1), dense_idx, hashed)
+        return idx + self.offsets.view(-1, 1, 1)
+
+    def forward(self, p: torch.Tensor) -> torch.Tensor:
+        n = p.shape[0]
+        # Position in cells per level; clamp so the far corner stays on the grid.
+        x = (p.clamp(-1.0, 1.0) + 1.0) * 0.5 * self.resolution.view(-1, 1, 1).to(p.dtype)
+        lo = torch.minimum(x.floor(), (self.resolution.view(-1, 1, 1) - 1).to(p.dtype))
+        w = x - lo  # (L, N, 3) in [0, 1]
+        ijk = lo.long().unsqueeze(2) + _CORNERS.to(p.device)  # (L, N, 8, 3)
+        rows = self.corner_index(ijk).reshape(-1)
+        feats = self.table.index_select(0, rows).view(self.levels, n, 8, self.features)
+        c = _CORNERS.to(p.device, p.dtype)  # (8, 3)
+        wc = torch.where(c.bool(), w.unsqueeze(2), 1.0 - w.unsqueeze(2)).prod(-1)  # (L, N, 8)
+        out = (feats * wc.unsqueeze(-1)).sum(2)  # (L, N, F)
+        return out.permute(1, 0, 2).reshape(n, self.out_dim)
+
+    def table_bytes(self) -> int:
+        return int(self.table.numel() * self.table.element_size())
+
+
+def hash_grid_from_config(cfg, half_extent_m: float, seed: int = 0) -> HashGridEncoding:
+    return HashGridEncoding(
+        half_extent_m, cfg.grid_levels, cfg.grid_coarsest_cell_m, cfg.grid_finest_cell_m,
+        cfg.grid_log2_table_size, cfg.grid_features_per_level, seed=seed,
+    )
