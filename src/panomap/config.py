@@ -99,6 +99,8 @@ class SamplingConfig(Section):
     ray_near_samples: int = Field(0, ge=0, description="Ray samples near each hit (0 = off).")
     ray_free_samples: int = Field(0, ge=0, description="Free-space ray samples per hit.")
     ray_near_sigma_m: float = Field(0.15, gt=0.0, description="Std of the near ray offsets.")
+    ray_behind_samples: int = Field(0, ge=0, description="Ray samples behind each hit.")
+    ray_behind_m: float = Field(0.6, gt=0.0, description="How far behind the hit they reach.")
     ray_points_per_iter: int | None = Field(
         None, ge=1, description="Surface points whose rays are sampled; None = all of N_g."
     )

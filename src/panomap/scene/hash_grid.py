@@ -47,34 +47,39 @@ class HashGridEncoding(nn.Module):
         dense = (res + 1) ** 3 <= self.table_size
         self.register_buffer("resolution", torch.from_numpy(res), persistent=False)
         self.register_buffer("dense", torch.from_numpy(dense), persistent=False)
-        self.register_buffer("offsets", torch.arange(levels) * self.table_size, persistent=False)
         gen = torch.Generator().manual_seed(seed)
         table = (torch.rand(levels * self.table_size, features, generator=gen) * 2 - 1)
         self.table = nn.Parameter(table * init_scale)
         self.out_dim = self.levels * self.features
 
-    def corner_index(self, ijk: torch.Tensor) -> torch.Tensor:
-        """Rows of the flat table for integer nodes ``ijk`` (L, N, 8, 3) -> (L, N, 8)."""
-        res1 = (self.resolution + 1).view(-1, 1, 1)
-        dense_idx = ijk[..., 0] + res1 * (ijk[..., 1] + res1 * ijk[..., 2])
-        h = ijk[..., 0] ^ (ijk[..., 1] * _PRIMES[1]) ^ (ijk[..., 2] * _PRIMES[2])
-        hashed = h & (self.table_size - 1)
-        idx = torch.where(self.dense.view(-1, 1, 1), dense_idx, hashed)
-        return idx + self.offsets.view(-1, 1, 1)
+    def corner_index(self, ijk: torch.Tensor, level: int) -> torch.Tensor:
+        """Rows of the flat table for integer nodes ``ijk`` (..., 3) of ``level``."""
+        if bool(self.dense[level]):
+            r1 = int(self.resolution[level]) + 1
+            idx = ijk[..., 0] + r1 * (ijk[..., 1] + r1 * ijk[..., 2])
+        else:
+            h = ijk[..., 0] ^ (ijk[..., 1] * _PRIMES[1]) ^ (ijk[..., 2] * _PRIMES[2])
+            idx = h & (self.table_size - 1)
+        return idx + level * self.table_size
 
     def forward(self, p: torch.Tensor) -> torch.Tensor:
+        # One level at a time: the (N, 8) intermediates of a level stay in cache, which made
+        # this 2-4x faster than one (L, N, 8, 3) pass (benchmarks/hash_grid.py).
         n = p.shape[0]
-        # Position in cells per level; clamp so the far corner stays on the grid.
-        x = (p.clamp(-1.0, 1.0) + 1.0) * 0.5 * self.resolution.view(-1, 1, 1).to(p.dtype)
-        lo = torch.minimum(x.floor(), (self.resolution.view(-1, 1, 1) - 1).to(p.dtype))
-        w = x - lo  # (L, N, 3) in [0, 1]
-        ijk = lo.long().unsqueeze(2) + _CORNERS.to(p.device)  # (L, N, 8, 3)
-        rows = self.corner_index(ijk).reshape(-1)
-        feats = self.table.index_select(0, rows).view(self.levels, n, 8, self.features)
-        c = _CORNERS.to(p.device, p.dtype)  # (8, 3)
-        wc = torch.where(c.bool(), w.unsqueeze(2), 1.0 - w.unsqueeze(2)).prod(-1)  # (L, N, 8)
-        out = (feats * wc.unsqueeze(-1)).sum(2)  # (L, N, F)
-        return out.permute(1, 0, 2).reshape(n, self.out_dim)
+        c = _CORNERS.to(p.device)
+        cb = c.bool()
+        p = p.clamp(-1.0, 1.0) + 1.0
+        out = []
+        for level in range(self.levels):
+            r = int(self.resolution[level])
+            x = p * (0.5 * r)
+            lo = torch.clamp_max(x.floor(), r - 1)  # the far face stays in the last cell
+            w = (x - lo).unsqueeze(1)  # (N, 1, 3)
+            rows = self.corner_index(lo.long().unsqueeze(1) + c, level)  # (N, 8)
+            feats = self.table.index_select(0, rows.reshape(-1)).view(n, 8, self.features)
+            wc = torch.where(cb, w, 1.0 - w).prod(-1)  # (N, 8) trilinear weights
+            out.append((feats * wc.unsqueeze(-1)).sum(1))
+        return torch.cat(out, dim=-1)
 
     def table_bytes(self) -> int:
         return int(self.table.numel() * self.table.element_size())

@@ -18,6 +18,8 @@ the hit (d > 0 towards the sensor) and ``ray_free_samples`` uniformly between th
 hit. Their target is the projective distance to the hit along the ray; with
 ``ray_normal_correction`` the near ones take d |n . r| instead, the distance to the hit's tangent
 plane, which is what the SDF is on a plane seen at a grazing angle (a road at 20 m).
+``ray_behind_samples`` more lie behind the near band, down to ``ray_behind_m`` behind the hit,
+with a negative target (PIN-SLAM samples behind the hit the same way).
 """
 
 from __future__ import annotations
@@ -141,6 +143,15 @@ class Sampler:
             scale = np.abs(np.sum(normal * d, axis=1, keepdims=True)) if c.ray_normal_correction \
                 else 1.0
             targets.append((off * scale).reshape(-1))
+        if c.ray_behind_samples:
+            # Behind the near band, down to ray_behind_m: inside the object, negative. Without
+            # them the field turns positive again a few decimetres under a road and meshes a
+            # second, downward-facing sheet there (BENCHMARKS.md "Ray samples").
+            lo = 2.0 * c.ray_near_sigma_m
+            depth = lo + rng.random((len(hit), c.ray_behind_samples)) * max(c.ray_behind_m - lo,
+                                                                             0.0)
+            parts.append((hit[:, None, :] + depth[..., None] * d[:, None, :]).reshape(-1, 3))
+            targets.append((-depth).reshape(-1))
         if c.ray_free_samples:
             # Uniform between the sensor and the near band; the target is the distance left.
             stop = np.maximum(length - 2.0 * c.ray_near_sigma_m, 0.0)

@@ -68,18 +68,17 @@ class SparseGridEncoding(nn.Module):
         many rows were added. Once the budget is spent the grid stops growing (``full``)
         rather than failing the run."""
         added = 0
-        # The band as a set of offsets: the points' own cells plus neighbours within band_m.
+        band = self.band_m / self.half_extent_m
         for lv in range(self.levels):
-            cell_unit = 2.0 / float(self.resolution[lv])
-            reach = int(np.ceil(self.band_m / (cell_unit * self.half_extent_m)))
-            cells, _ = self._cells(p_unit, lv)
+            # Every cell the box [p - band, p + band] overlaps: from lo to hi per axis.
+            lo, _ = self._cells(p_unit - band, lv)
+            hi, _ = self._cells(p_unit + band, lv)
+            reach = int((hi - lo).max()) if len(lo) else 0
+            r = torch.arange(reach + 1)
+            shifts = torch.stack(torch.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
+            cells = lo[:, None, :] + shifts[None]
+            cells = cells[(cells <= hi[:, None, :]).all(-1)]
             cells = torch.unique(cells, dim=0)
-            if reach:
-                r = torch.arange(-reach, reach + 1)
-                shifts = torch.stack(torch.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
-                cells = (cells[:, None, :] + shifts[None]).reshape(-1, 3)
-                top = int(self.resolution[lv]) - 1
-                cells = torch.unique(cells.clamp(0, top), dim=0)
             nodes = torch.unique(_pack((cells[:, None, :] + _CORNERS[None]).reshape(-1, 3)))
             added += self._insert(lv, nodes)
         return added
