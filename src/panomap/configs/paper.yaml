@@ -5,6 +5,7 @@ data:
   max_range_m: 80.0
   remove_dynamic: true          # outliers (raw 1) and moving classes (252-259) are deleted
 model:
+  save_dtype: float32
   encoding: fourier             # gamma(p) = [a cos(2 pi B p), a sin(2 pi B p)], B ~ N(0, sigma^2)
   fourier_sigma: 8.0            # cycles per unit of [-1,1]^3 (the paper sweeps it per dataset)
   num_frequencies: 128
@@ -14,6 +15,10 @@ model:
   semantic_num_hidden_layers: 4
   activation: relu
 sampling:
+  ray_near_samples: 0           # no ray samples (cpu.yaml's free-space supervision)
+  ray_free_samples: 0
+  ray_behind_samples: 0
+  ray_normal_correction: false
   keyframe_every: 3             # every third scan is a keyframe
   surface_points_per_iter: 140000   # N_g
   instance_points_per_iter: 6000    # n_o
@@ -27,6 +32,8 @@ sampling:
   replay_points_per_voxel: 4
   replay_max_points: 2000000
 loss:                           # eq. (14) is an unweighted sum: every weight is 1
+  gradient: analytic            # autograd (double backward), as the paper
+  ray_weight: 0.0
   eikonal_points_per_iter: null # eikonal on every point
   surface_weight: 1.0
   eikonal_weight: 1.0
@@ -41,3 +48,7 @@ train:
   checkpoint_every_keyframes: 10
   device: auto
   num_threads: null             # torch's default
+  export_points_voxel_m: null   # every replay point stays in the map
+mesh:
+  resolution_m: 0.2
+  mask_distance_m: 0.5
