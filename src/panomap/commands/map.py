@@ -87,7 +87,9 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         ("points dropped outside bounds", f"{s['dropped_out_of_bounds']:,}"),
         ("dynamic / outlier points removed", f"{s['removed_dynamic']:,}"),
         ("replay memory", f"{s['replay_points']:,} points, {s['replay_bytes'] / 1e6:.1f} MB"),
-        ("model (fp32)", f"{s['model_bytes']:,} bytes ({s['model_bytes'] / 1e6:.2f} MB)"),
+        ("model weights (as saved)", f"{s['model_bytes'] / 1e6:.2f} MB"),
+        ("query map (weights + mesher points)", f"{s['query_map_bytes'] / 1e6:.2f} MB"),
+        ("mapping state (+ replay, optimiser)", f"{s['mapping_state_bytes'] / 1e6:.2f} MB"),
         ("metres per unit", f"{s['half_extent_m']:.1f}"),
         ("last loss terms", " ".join(f"{k}={v:.3g}" for k, v in s["loss_terms"].items())),
     ]

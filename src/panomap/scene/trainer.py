@@ -19,6 +19,7 @@ import torch
 from panomap.config import Config
 from panomap.io.base import Dataset
 from panomap.io.preprocess import keyframe_indices
+from panomap.io.voxels import voxel_keys
 from panomap.scene.checkpoint import (
     CHECKPOINT_NAME,
     atomic_torch_save,
@@ -29,7 +30,7 @@ from panomap.scene.checkpoint import (
 from panomap.scene.losses import scene_loss
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
-from panomap.scene.replay import ReplayMemory, voxel_hash
+from panomap.scene.replay import ReplayMemory
 from panomap.scene.sampling import Pool, Sampler
 from panomap.scene.stream import iter_keyframes
 
@@ -199,7 +200,7 @@ class Trainer:
             return d["xyz"].copy(), d["label"].copy()
         # Prefer a labelled point in each voxel, so thinning does not lose colours.
         order = np.argsort(d["label"] == 0, kind="stable")
-        _, first = np.unique(voxel_hash(d["xyz"][order], voxel), return_index=True)
+        _, first = np.unique(voxel_keys(d["xyz"][order], voxel), return_index=True)
         keep = np.sort(order[first])
         return d["xyz"][keep].copy(), d["label"][keep].copy()
 
@@ -212,14 +213,18 @@ class Trainer:
 
     def summary(self) -> dict:
         s = self.stats
+        xyz, ids = self.export_points()
+        weights = model_bytes(self.model, self.cfg.model.save_dtype)
+        query = weights + int(xyz.nbytes + ids.nbytes)
+        optim = _optimizer_bytes(self.opt)
         return {
             "keyframes": s["keyframes"], "iterations": s["iterations"],
             "train_s": s["train_s"], "points_per_s": s["points"] / max(s["train_s"], 1e-9),
             "dropped_out_of_bounds": s["dropped_out_of_bounds"],
             "removed_dynamic": s["removed_dynamic"], "replay_points": len(self.memory),
-            "replay_bytes": self.memory.nbytes,
-            "optimizer_bytes": _optimizer_bytes(self.opt),
-            "model_bytes": model_bytes(self.model, self.cfg.model.save_dtype),
+            "replay_bytes": self.memory.nbytes, "optimizer_bytes": optim,
+            "model_bytes": weights, "map_points": int(len(xyz)),
+            "query_map_bytes": query, "mapping_state_bytes": query + self.memory.nbytes + optim,
             "half_extent_m": self.norm.half_extent_m, "loss_terms": s["last_terms"],
         }
 
