@@ -117,7 +117,9 @@ def test_finite_difference_gradient_matches_autograd(encoding: str) -> None:
 
 
 def test_ray_samples_have_the_right_sign_on_both_sides_of_the_hit() -> None:
-    cfg = Config().sampling.model_copy(update={"ray_near_samples": 4, "ray_free_samples": 2})
+    cfg = Config().sampling.model_copy(update={
+        "ray_near_samples": 4, "ray_free_samples": 2, "ray_behind_samples": 3,
+        "ray_normal_correction": False})
     norm = Normalizer(np.full(3, -50.0), np.full(3, 50.0))
     sampler = Sampler(cfg, norm)
     rng = np.random.default_rng(0)
@@ -130,8 +132,17 @@ def test_ray_samples_have_the_right_sign_on_both_sides_of_the_hit() -> None:
     rep = np.repeat(np.linalg.norm(hit, axis=1), 4)
     near_r = np.linalg.norm(xyz[:near_n], axis=1)
     assert np.all(np.sign(target[:near_n]) == np.sign(rep - near_r))
-    assert np.all(target[near_n:] > 0)  # free space between sensor and hit
     assert np.allclose(target[:near_n], rep - near_r, atol=1e-4)
+    behind = slice(near_n, near_n + 200 * 3)  # behind the hit: inside, negative
+    assert np.all(target[behind] < 0)
+    assert np.all(np.linalg.norm(xyz[behind], axis=1) > np.repeat(np.linalg.norm(hit, axis=1), 3))
+    assert np.all(target[near_n + 200 * 3:] > 0)  # free space between sensor and hit
+    # With the normal correction a near target is the distance to the hit's tangent plane.
+    tilted = np.tile([[0.0, 0.0, 1.0]], (200, 1))
+    corrected = Sampler(cfg.model_copy(update={"ray_normal_correction": True}), norm)
+    xyz2, t2 = corrected.ray_samples(hit, origin, tilted, np.random.default_rng(0))
+    plane = (xyz2[:near_n] - np.repeat(hit, 4, axis=0)) @ np.array([0.0, 0.0, 1.0])
+    assert np.allclose(np.abs(t2[:near_n]), np.abs(plane), atol=1e-4)
 
 
 def test_ray_bce_is_smallest_at_the_target() -> None:

@@ -56,7 +56,7 @@ class ModelConfig(Section):
     grid_log2_table_size: int = Field(17, ge=8, le=24, description="Rows per level, log2.")
     grid_features_per_level: int = Field(2, ge=1, description="Features per grid node.")
     grid_sparse_band_m: float = Field(
-        0.4, gt=0.0, description="sparse_grid: allocate nodes this close to observed points."
+        0.3, gt=0.0, description="sparse_grid: allocate nodes this far along the normals."
     )
     save_dtype: Literal["float32", "float16"] = Field(
         "float32", description="Precision of the saved grid features (the query map's size)."

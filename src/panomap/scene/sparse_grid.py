@@ -63,22 +63,23 @@ class SparseGridEncoding(nn.Module):
         return lo.long(), x - lo
 
     @torch.no_grad()
-    def allocate(self, p_unit: torch.Tensor) -> int:
-        """Give rows to every node of every cell within ``band_m`` of the points; returns how
-        many rows were added. Once the budget is spent the grid stops growing (``full``)
-        rather than failing the run."""
+    def allocate(self, p_unit: torch.Tensor, normals: torch.Tensor | None = None) -> int:
+        """Give rows to the 8 nodes of every cell holding one of the points, or one of the
+        points moved ``band_m`` along their ``normals`` either way (the band the ray samples
+        train); returns how many rows were added. Once the budget is spent the grid stops
+        growing (``full``) rather than failing the run.
+
+        The band follows the normals instead of dilating every cell by it: a 0.4 m box around
+        each point is 9^3 fine cells, which took gigabytes on a tiny city."""
+        if normals is not None and self.band_m > 0:
+            step = normals.to(p_unit) * (self.band_m / self.half_extent_m)
+            p_unit = torch.cat([p_unit, p_unit + step, p_unit - step])
         added = 0
-        band = self.band_m / self.half_extent_m
         for lv in range(self.levels):
-            # Every cell the box [p - band, p + band] overlaps: from lo to hi per axis.
-            lo, _ = self._cells(p_unit - band, lv)
-            hi, _ = self._cells(p_unit + band, lv)
-            reach = int((hi - lo).max()) if len(lo) else 0
-            r = torch.arange(reach + 1)
-            shifts = torch.stack(torch.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
-            cells = lo[:, None, :] + shifts[None]
-            cells = cells[(cells <= hi[:, None, :]).all(-1)]
-            cells = torch.unique(cells, dim=0)
+            cells, _ = self._cells(p_unit, lv)
+            keys = torch.unique(_pack(cells))
+            cells = torch.stack([keys >> (2 * _BITS), (keys >> _BITS) & ((1 << _BITS) - 1),
+                                 keys & ((1 << _BITS) - 1)], -1)
             nodes = torch.unique(_pack((cells[:, None, :] + _CORNERS[None]).reshape(-1, 3)))
             added += self._insert(lv, nodes)
         return added

@@ -88,7 +88,8 @@ class Trainer:
     def train_keyframe(self, kf) -> None:
         self.memory.set_origin(kf.number, kf.sensor_m)
         if len(kf.xyz) and hasattr(self.model.encoding, "allocate"):  # a sparse grid grows
-            self.model.encoding.allocate(torch.from_numpy(self.norm.to_unit(kf.xyz)).to(self.device))
+            self.model.encoding.allocate(torch.from_numpy(self.norm.to_unit(kf.xyz)).to(self.device),
+                                         torch.from_numpy(kf.normal).to(self.device))
         if len(kf.xyz):  # a scan with no usable points only moves the stream on
             newest = kf.as_points()
             if self.uses_rays:
