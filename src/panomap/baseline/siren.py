@@ -45,20 +45,22 @@ def siren_config(base: Config, half_extent_m: float, num_keyframes: int) -> Conf
         base, "the SIREN baseline",
         model={"encoding": "none", "activation": "sine", "hidden_dim": 256,
                "num_hidden_layers": 4, "semantic_hidden_dim": 1,
-               "semantic_num_hidden_layers": 1},
+               "semantic_num_hidden_layers": 1, "save_dtype": "float32"},
         sampling={"instance_points_per_iter": 0, "off_surface_points_per_iter": None,
                   "off_surface_global": 1.0, "off_surface_local": 0.0,
-                  "off_surface_near": 0.0},
+                  "off_surface_near": 0.0, "ray_near_samples": 0, "ray_free_samples": 0,
+                  "ray_behind_samples": 0},
         loss={"surface_weight": 0.5 * SIREN_SURFACE_WEIGHT / half_extent_m,
               "off_surface_weight": 0.5 * SIREN_OFF_WEIGHT,
               "off_surface_alpha_per_m": SIREN_ALPHA_PER_UNIT / half_extent_m,
               "normal_weight": 0.5 * SIREN_NORMAL_WEIGHT,
               "eikonal_weight": SIREN_EIKONAL_WEIGHT, "eikonal_points_per_iter": None,
-              "semantic_weight": 0.0},
+              "semantic_weight": 0.0, "ray_weight": 0.0, "gradient": "analytic"},
         train={"iterations_per_keyframe": 1,
                "final_iterations": max(budget - num_keyframes, 0),
-               "learning_rate": SIREN_LEARNING_RATE},
-        mesh={"color_by": "nearest"},
+               "learning_rate": SIREN_LEARNING_RATE, "export_points_voxel_m": None},
+        # A global MLP's surface is decimetres off: the previous default's grid and mask.
+        mesh={"color_by": "nearest", "resolution_m": 0.2, "mask_distance_m": 0.5},
     )
 
 

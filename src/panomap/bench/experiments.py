@@ -31,7 +31,7 @@ from panomap.config import Config, ModelConfig, load_config, with_overrides
 
 SAMPLINGS = {"G": (True, False, False), "G+L": (True, True, False),
              "G+N": (True, False, True), "G+L+N": (True, True, True)}
-PRESETS = ("paper", "authors", "cpu")
+PRESETS = ("paper", "authors", "cpu_fourier", "cpu")
 
 
 def encodings() -> list[str]:
@@ -86,7 +86,9 @@ def sampling_fractions(layers: tuple[bool, bool, bool], base: Config) -> dict[st
 
 
 def _t12(settings: BenchSettings, length: str, sampling: str, encoding: str) -> Experiment:
-    base = load_config("cpu")
+    # The paper's method (its losses on its three-layer samples) at CPU size: cpu_fourier.yaml.
+    # cpu.yaml trains on ray samples instead, so it is a row of Tables III-IV, not of I-II.
+    base = load_config("cpu_fourier")
     its = settings.short_iterations if length == "short" else settings.long_iterations
     over = {
         "model": {"encoding": encoding},
@@ -94,7 +96,7 @@ def _t12(settings: BenchSettings, length: str, sampling: str, encoding: str) -> 
         "train": {"iterations_per_keyframe": its, "final_iterations": 0},
     }
     key = f"cpu_{its}it_{sampling.replace('+', '')}_{encoding}"
-    return Experiment(key, "panomap", "cpu", over,
+    return Experiment(key, "panomap", "cpu_fourier", over,
                       {"length": length, "iterations": its, "sampling": sampling,
                        "encoding": encoding})
 
@@ -132,7 +134,8 @@ def cpu_scaled(cfg: Config, settings: BenchSettings) -> dict:
 def preset_experiments(settings: BenchSettings) -> list[Experiment]:
     """Tables III-IV: TSDF, SIREN and each panomap preset, all on the same keyframes."""
     out = [Experiment("tsdf", "tsdf", "cpu", {}, {"method": f"TSDF {settings.tsdf_voxel_m:g} m"}),
-           Experiment("siren", "siren", "cpu", cpu_scaled(load_config("cpu"), settings),
+           Experiment("siren", "siren", "cpu_fourier",
+                      cpu_scaled(load_config("cpu_fourier"), settings),
                       {"method": "SIREN"})]
     for name in PRESETS:
         over = cpu_scaled(load_config(name), settings)

@@ -14,6 +14,7 @@ data:
   max_range_m: 80.0
   remove_dynamic: true
 model:
+  save_dtype: float32
   encoding: fourier             # modules.py fourier_mapping: B (64 x 3) ~ N(0, 1) * scale
   fourier_sigma: 10.0           # semanticSIREN.scale = 10, in cycles per unit of their cube
   num_frequencies: 64           # semanticSIREN.m = 64 (they also append the raw xyz; we do not)
@@ -23,6 +24,10 @@ model:
   semantic_num_hidden_layers: 4 # class 0 never trained, which is the same thing)
   activation: sine              # model_type 'sine', w0 = 30, SIREN initialisation
 sampling:
+  ray_near_samples: 0           # cpu.yaml's ray samples are not in their code
+  ray_free_samples: 0
+  ray_behind_samples: 0
+  ray_normal_correction: false
   keyframe_every: 1             # train_mul.py: every scan, in chunks of 10 (interval 10)
   surface_points_per_iter: 160000   # --batch_size 160000 on-surface samples
   instance_points_per_iter: 9000    # dataio: cars_point = 9000 car points per batch
@@ -45,6 +50,8 @@ sampling:
   replay_points_per_voxel: 1000000000
   replay_max_points: 1000000000000
 loss:                           # loss_functions.py sdf_label
+  gradient: analytic            # autograd, as theirs
+  ray_weight: 0.0
   eikonal_points_per_iter: null # grad_constraint on every sample
   surface_weight: 18.086        # |sdf| x 1e4 per unit: 0.5 x 1e4 / 276.459 m
   off_surface_weight: 50.0      # exp(-1e2 |sdf|) x 1e2: 0.5 x 1e2
@@ -61,3 +68,7 @@ train:
   learning_rate: 1.0e-4         # --lr 1e-4 (Adam; they clip the gradient norm at 1, we do not)
   checkpoint_every_keyframes: 10
   device: auto
+  export_points_voxel_m: null   # every replay point stays in the map
+mesh:                           # the previous default's grid and mask (a global MLP's surface)
+  resolution_m: 0.2
+  mask_distance_m: 0.5
