@@ -63,4 +63,4 @@ train:
   export_points_voxel_m: 0.25   # the mesher's mask points, thinned to one per 25 cm
 mesh:
   resolution_m: 0.1
-  mask_distance_m: 0.3
+  mask_distance_m: 0.2          # mesh only cells this close to a map point (floaters go)
