@@ -10,8 +10,8 @@ The table size is fixed, so the map's memory does not grow with the scene (the p
 constant-memory claim), while the fine levels give the field local capacity at 10 cm that one
 global Fourier MLP lacks.
 
-Measured on this CPU (BENCHMARKS.md "Hash grid"): a bit mask costs 1/17 of ``torch.remainder``
-on int64 hashes, and ``index_select`` 1/3.5 of advanced indexing, so both are used here.
+Issue 11's prototype measured on this CPU that a bit mask costs 1/17 of ``torch.remainder`` on
+int64 hashes and ``index_select`` 1/3.5 of advanced indexing, so both are used here.
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ class HashGridEncoding(nn.Module):
 
     def forward(self, p: torch.Tensor) -> torch.Tensor:
         # One level at a time: the (N, 8) intermediates of a level stay in cache, which made
-        # this 2-4x faster than one (L, N, 8, 3) pass (benchmarks/hash_grid.py).
+        # this 2-4x faster than one (L, N, 8, 3) pass, measured on this CPU at 16k and 65k points.
         n = p.shape[0]
         c = _CORNERS.to(p.device)
         cb = c.bool()
