@@ -14,7 +14,7 @@ import pytest
 import torch
 import yaml
 
-from panomap.config import Config, dump_config
+from panomap.config import Config, dump_config, load_config
 from panomap.scene import SceneMap
 from panomap.scene.trainer import Trainer
 
@@ -25,7 +25,8 @@ PANOMAP = [sys.executable, "-m", "panomap.cli"]
 
 
 def small_config(iterations: int = 40, final: int = 100) -> Config:
-    cfg = Config()
+    """A small Fourier model (cpu_fourier.yaml's losses) on the street."""
+    cfg = load_config("cpu_fourier")
     cfg.data.min_range_m = 0.5
     cfg.scene.bounds_min_m, cfg.scene.bounds_max_m = (-30.0, -20.0, -5.0), (30.0, 20.0, 15.0)
     m = cfg.model
@@ -47,6 +48,28 @@ def quality(run: Path) -> dict:
     front = p[lab == 13] - np.array([1.0, 0.0, 0.0])
     return {"median_abs_sdf_m": float(np.median(np.abs(m.sdf(p)))),
             "front_sdf_m": m.sdf(front), "semantic_acc": float((m.semantics(p) == lab).mean())}
+
+
+def small_grid_config() -> Config:
+    """The default (hash grid + ray samples) on the street, with small batches."""
+    cfg = Config()
+    cfg.data.min_range_m = 0.5
+    cfg.scene.bounds_min_m, cfg.scene.bounds_max_m = (-30.0, -20.0, -5.0), (30.0, 20.0, 15.0)
+    s = cfg.sampling
+    s.keyframe_every, s.surface_points_per_iter, s.instance_points_per_iter = 1, 1024, 64
+    t = cfg.train
+    t.iterations_per_keyframe, t.final_iterations = 40, 100
+    t.device, t.num_threads, t.checkpoint_every_keyframes = "cpu", 1, 1
+    return cfg
+
+
+def test_default_hash_grid_fits_held_out_surface_and_sign(tmp_path) -> None:
+    Trainer(small_grid_config(), StreetDataset(num_scans=4), tmp_path, torch.device("cpu")).run(
+        False)
+    q = quality(tmp_path)
+    assert q["median_abs_sdf_m"] < 0.05
+    assert np.mean(q["front_sdf_m"] > 0) > 0.95 and 0.3 < np.median(q["front_sdf_m"]) < 1.5
+    assert q["semantic_acc"] > 0.9
 
 
 @pytest.fixture(scope="module")
