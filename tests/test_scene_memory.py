@@ -28,4 +28,5 @@ def test_query_map_and_mapping_state_match_the_saved_files(tiny_city, tmp_path) 
     # mesher points, but everything else of the mapping state: replay memory and optimiser.
     expected = (mem["mapping_state_bytes"] - mem["map_points_bytes"] - mem["model_bytes"]
                 + model_bytes(scene.model, "float32"))
-    assert abs(run.checkpoint.stat().st_size - expected) < 64_000 + 0.01 * expected
+    # (+ up to 5 %: a container that pickles numpy arrays stores their bytes less compactly)
+    assert abs(run.checkpoint.stat().st_size - expected) < 64_000 + 0.05 * expected

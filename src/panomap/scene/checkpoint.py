@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from panomap.errors import DataError
@@ -64,8 +65,9 @@ def save_scene_model(
                        if hasattr(model, "export_state_dict")
                        else {k: v.detach().cpu() for k, v in model.state_dict().items()}),
         "normalizer": normalizer_state,
-        "map_xyz_m": map_xyz_m,
-        "map_train_ids": map_train_ids,
+        # As tensors: torch stores them as raw bytes, where a pickled numpy array costs ~1.5x.
+        "map_xyz_m": torch.as_tensor(np.ascontiguousarray(map_xyz_m, dtype=np.float32)),
+        "map_train_ids": torch.as_tensor(np.ascontiguousarray(map_train_ids, dtype=np.uint8)),
         "stats": stats or {},
     }
     path = Path(run_dir) / SCENE_MODEL_NAME

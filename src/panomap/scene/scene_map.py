@@ -49,7 +49,8 @@ class SceneMap:
         model = SceneModel(cfg, normalizer.half_extent_m)
         load_weights(model, blob["state_dict"], path)
         dev = torch.device(device) if device is not None else None
-        return cls(model, normalizer, blob["map_xyz_m"], blob["map_train_ids"], device=dev,
+        xyz, ids = (np.asarray(blob[k]) for k in ("map_xyz_m", "map_train_ids"))
+        return cls(model, normalizer, xyz, ids, device=dev,
                    stats=blob.get("stats"))
 
     @property
