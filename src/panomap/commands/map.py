@@ -37,6 +37,9 @@ def map_command(
     base_frame: recording.BaseFrame = None,
     sensor_frame: recording.SensorFrame = None,
     odom_topic: recording.OdomTopic = None,
+    odometry: Annotated[str | None, typer.Option(
+        "--odometry", help="kiss-icp: estimate the poses from the scans (written to "
+        "RUN/poses_kitti.txt and poses_tum.txt), for scans without poses.")] = None,
 ) -> None:
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
@@ -55,7 +58,8 @@ def map_command(
                           "--set, --max-scans and --overwrite.")
     cfg = None if resume else options.resolve(config, sets)  # bad options fail before any work
     reader = recording.options(topic, base_frame, sensor_frame, odom_topic)
-    dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
+    if odometry is None:
+        dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
     if cfg is None:
         run = Run.open(out)
         if not run.config_path.is_file():
@@ -66,6 +70,11 @@ def map_command(
             cfg.data.max_scans = max_scans
         run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite,
                          data_options=reader)
+    if odometry is not None:
+        from panomap.odometry.run import odometry_dataset
+
+        dataset = odometry_dataset(run.root, data, run.config, odometry, sequence, dataloader,
+                                   reader, progress=not quiet)
     summary = run.train(dataset, device=device, resume=resume, progress=not quiet)
     _print_summary(run.root, summary)
 

@@ -135,18 +135,17 @@ class BagDataset:
         self.records = self._read_records()
         self.times = np.array([r.stamp_s for r in self.records])
         self.sensor_frame = (sensor_frame or self.records[0].frame).lstrip("/")
+        self.base_frame = base_frame
+        if not require_poses:  # poses come from elsewhere (odometry): none are looked up here
+            self._poses = np.tile(np.eye(4), (len(self.records), 1, 1))
+            return
         self.tree = read_pose_tree(source, odom_topic)
         if "odom_child" in self.tree.edges:  # a PoseStamped odometry: the sensor's own pose
             self.tree.edges[self.sensor_frame] = self.tree.edges.pop("odom_child")
             self.tree.edges[self.sensor_frame].child = self.sensor_frame
-        self.base_frame = base_frame
         if not self.tree.edges:
-            if require_poses:
-                raise DataError(f"{self._root}: has no /tf transforms and no --odom-topic was "
-                                "given, so its scans have no poses (or map with --odometry "
-                                "kiss-icp).")
-            self._poses = np.tile(np.eye(4), (len(self.records), 1, 1))
-            return
+            raise DataError(f"{self._root}: has no /tf transforms and no --odom-topic was given, "
+                            "so its scans have no poses (or map with --odometry kiss-icp).")
         self.base_frame = (base_frame or self.tree.root(self.sensor_frame)).lstrip("/")
         self._poses = self.tree.lookup(self.base_frame, self.sensor_frame, self.times,
                                        f"{self._root} {self.topic}")

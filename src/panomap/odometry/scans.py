@@ -71,21 +71,23 @@ def open_unposed(path: Path, sequence: str = "00", dataloader: str | None = None
 
 
 class PosedScans:
-    """``scans`` with ``poses`` (N, 4, 4): the Dataset the trainer maps."""
+    """The first ``len(poses)`` of ``scans`` with ``poses`` (N, 4, 4): what the trainer maps."""
 
     name: ClassVar[str] = "odometry"
 
     def __init__(self, scans, poses: np.ndarray) -> None:
-        if len(poses) != len(scans):
+        if len(poses) > len(scans):
             raise DataError(f"{scans.root}: {len(poses)} poses for {len(scans)} scans.")
         self.scans, self._poses = scans, np.asarray(poses, np.float64)
         self.times = getattr(scans, "times", None)
 
     def __len__(self) -> int:
-        return len(self.scans)
+        return len(self._poses)
 
     def __getitem__(self, index: int) -> Scan:
-        scan = self.scans[index]
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"scan {index} out of range for {len(self)} scans")
+        scan = self.scans[index % len(self)]
         scan.pose = self._poses[scan.index].copy()
         return scan
 
@@ -102,3 +104,6 @@ class PosedScans:
 
     def num_labelled(self) -> int:
         return self.scans.num_labelled()
+
+    def num_points(self, index: int) -> int:
+        return len(self[index])

@@ -1,0 +1,118 @@
+"""KISS-ICP poses for unposed scans: the metrics, the estimate on the tiny city against its true
+poses, `map --odometry kiss-icp` end to end (folder and recording), and non-convergence."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+from typer.testing import CliRunner
+
+from panomap.cli import app, main
+from panomap.config import Config
+from panomap.io import open_dataset
+from panomap.io.poses import read_kitti_poses, read_tum_poses
+from panomap.odometry.kiss import estimate_poses
+from panomap.odometry.metrics import ate_rmse_m, pose_errors, umeyama_se3
+from panomap.odometry.scans import open_unposed
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_io_rosbag_map import QUICK  # noqa: E402
+
+
+def _transform(rotvec, t) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    m[:3, 3] = t
+    return m
+
+
+def test_umeyama_and_ate_undo_a_rigid_motion():
+    rng = np.random.default_rng(0)
+    gt = np.stack([_transform(rng.normal(size=3) * 0.1, [i, 0.3 * i ** 1.5, 0.1 * i])
+                   for i in range(20)])
+    moved = _transform([0.1, -0.2, 0.7], [5.0, -3.0, 1.0]) @ gt
+    align = umeyama_se3(moved[:, :3, 3], gt[:, :3, 3])
+    np.testing.assert_allclose(align @ moved[0], gt[0], atol=1e-9)
+    assert ate_rmse_m(moved, gt) < 1e-9
+    # On a straight drive in 0.5 m steps, a 1 % scale error in the motion is a 1 % relative
+    # translation error over 5 m and 1 % drift at the end.
+    line = np.stack([_transform([0, 0, 0], [0.5 * i, 0, 0]) for i in range(30)])
+    stretched = line.copy()
+    stretched[:, :3, 3] *= 1.01
+    err = pose_errors(stretched, line, lengths_m=(5.0,))
+    assert err["relative"][0]["translation_pct"] == pytest.approx(1.0, abs=0.05)
+    assert err["end_point_drift_pct"] == pytest.approx(1.0, abs=0.05)
+
+
+@pytest.fixture(scope="module")
+def unposed(tiny_city, tmp_path_factory) -> Path:
+    """The tiny city's scans and labels with poses.txt removed."""
+    root = tmp_path_factory.mktemp("unposed") / "city"
+    shutil.copytree(tiny_city / "sequences", root / "sequences")
+    (root / "sequences" / "00" / "poses.txt").unlink()
+    return root
+
+
+def test_kiss_icp_tracks_the_true_trajectory(unposed, tiny_city):
+    gt = open_dataset(tiny_city).poses
+    est = estimate_poses(open_unposed(unposed), Config().odometry, progress=False)
+    err = pose_errors(est, gt)
+    # The car drives 6 m; poses left at the start would be metres off.
+    assert err["trajectory_m"] > 5.0
+    assert err["ate_rmse_m"] < 0.3
+    assert err["end_point_error_m"] < 0.15
+
+
+def test_map_with_kiss_icp_writes_kitti_and_tum_poses(unposed, tmp_path):
+    cfg = tmp_path / "quick.yaml"
+    cfg.write_text(yaml.safe_dump(QUICK))  # maps the first 3 scans
+    run = tmp_path / "run"
+    res = CliRunner().invoke(app, ["map", str(unposed), "--odometry", "kiss-icp", "--config",
+                                   str(cfg), "--out", str(run), "-q"])
+    assert res.exit_code == 0, res.output
+    kitti = read_kitti_poses(run / "poses_kitti.txt")
+    times, tum = read_tum_poses(run / "poses_tum.txt")
+    assert len(kitti) == 3 and (run / "scene_model.pt").is_file()
+    np.testing.assert_allclose(tum, kitti, atol=1e-6)
+    np.testing.assert_allclose(times, [0.0, 0.1, 0.2])
+    np.testing.assert_array_equal(kitti[0], np.eye(4))  # no poses in the data: starts at I
+
+
+def test_map_a_recording_without_tf_through_kiss_icp(tiny_city, tmp_path):
+    from panomap.io.bag_writer import Messages, RecordingWriter, Stamped
+
+    kitti = open_dataset(tiny_city)
+    msgs = Messages(ros1=False, mcap=True)
+    out = RecordingWriter(tmp_path / "notf.mcap", "mcap", msgs)
+    for i in range(3):
+        s = kitti[i]
+        out.write("/points", "sensor_msgs/msg/PointCloud2", int((1 + 0.1 * i) * 1e9),
+                  msgs.cloud(Stamped(s.points, s.remission, s.pose, 1 + 0.1 * i), "lidar"))
+    out.close()
+    cfg = tmp_path / "quick.yaml"
+    cfg.write_text(yaml.safe_dump(QUICK))
+    res = CliRunner().invoke(app, ["map", str(tmp_path / "notf.mcap"), "--odometry", "kiss-icp",
+                                   "--config", str(cfg), "--out", str(tmp_path / "run"), "-q"])
+    assert res.exit_code == 0, res.output
+    est = read_kitti_poses(tmp_path / "run" / "poses_kitti.txt")
+    truth = np.linalg.inv(kitti.poses[0]) @ kitti.poses[:3]
+    np.testing.assert_allclose(est[:, :3, 3], truth[:, :3, 3], atol=0.5)
+
+
+@pytest.mark.parametrize(("setting", "message"), [
+    ("odometry.max_correction_m=0.001", "KISS-ICP did not converge on scan 1"),
+    ("odometry.min_points=100000000", "KISS-ICP cannot register scan 0"),
+])
+def test_kiss_icp_failure_is_one_sentence(unposed, tmp_path, capsys, setting, message):
+    with pytest.raises(SystemExit) as exc:
+        main(["map", str(unposed), "--odometry", "kiss-icp", "--set", setting, "--max-scans", "3",
+              "--out", str(tmp_path / "run"), "-q"])
+    assert exc.value.code == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert message in err and "Traceback" not in err
