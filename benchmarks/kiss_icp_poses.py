@@ -1,12 +1,14 @@
 """KISS-ICP poses against the simulator's exact poses, and what they do to the map.
 
     .venv/bin/python benchmarks/kiss_icp_poses.py SIM OUT [--samples 1000000] [--config cpu]
+        [--set section.key=value ...] [--poses-only]
 
 SIM is a `panomap simulate` folder (e.g. `--preset small`). Maps SIM twice with the same config
 and seed, once on its true poses and once with `--odometry kiss-icp` (the estimate starts at the
 true first pose, so both maps live in the ground truth's frame), meshes and evaluates both, and
 writes OUT/kiss_icp_poses.json: ATE and drift of the KISS-ICP trajectory, and F@0.1 m (PRBonn
-protocol) and F@0.5 m (paper protocol) of both maps. Finished stages are kept, so a rerun resumes.
+protocol) and F@0.5 m (paper protocol) of both maps. Finished stages are kept, so a rerun resumes
+(the KISS-ICP trajectory too). ``--poses-only`` stops after the trajectory and its errors.
 """
 
 from __future__ import annotations
@@ -25,10 +27,11 @@ def build(run_root: Path, sim: Path, cfg, odometry: bool) -> tuple:
     run = Run.open(run_root) if (run_root / "scene_model.pt").is_file() else None
     seconds = {}
     if run is None:
+        # overwrite: a folder may hold the trajectory of a --poses-only run, which is reused.
         run = Run.create(run_root, cfg, sim, overwrite=True)
         t0 = time.perf_counter()
-        data = (odometry_dataset(run.root, sim, run.config, progress=False) if odometry
-                else open_dataset(sim))
+        data = (odometry_dataset(run.root, sim, run.config, progress=False, reuse=True)
+                if odometry else open_dataset(sim))
         seconds["poses_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         run.train(data, progress=False)
@@ -46,18 +49,34 @@ def main() -> None:
     ap.add_argument("out", type=Path)
     ap.add_argument("--samples", type=int, default=1_000_000, help="eval samples per side")
     ap.add_argument("--config", default="cpu")
+    ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--poses-only", action="store_true")
     args = ap.parse_args()
 
-    from panomap.config import load_config, with_overrides
+    from panomap.config import load_config, with_assignments, with_overrides
     from panomap.io import open_dataset
     from panomap.io.poses import read_kitti_poses
     from panomap.odometry.metrics import pose_errors
+    from panomap.odometry.run import odometry_dataset
+    from panomap.run import Run
 
-    cfg = load_config(args.config)
+    cfg = with_assignments(load_config(args.config), args.sets)
     eval_cfg = with_overrides(cfg, "--samples", eval={"num_sample_points": args.samples}).eval
     args.out.mkdir(parents=True, exist_ok=True)
-    result: dict = {"sim": str(args.sim), "config": args.config, "samples": args.samples}
-    for name, odometry in (("true_poses", False), ("kiss_icp", True)):
+    result: dict = {"sim": str(args.sim), "config": args.config, "set": args.sets,
+                    "samples": args.samples}
+    kiss = args.out / "kiss_icp"
+    if not (kiss / "poses_kitti.txt").is_file():
+        t0 = time.perf_counter()
+        odometry_dataset(Run.create(kiss, cfg, args.sim, overwrite=True).root, args.sim, cfg,
+                         progress=False)
+        result["kiss_icp_s"] = time.perf_counter() - t0
+    gt = open_dataset(args.sim).poses
+    est = read_kitti_poses(kiss / "poses_kitti.txt")
+    result["pose_errors"] = pose_errors(est, gt[: len(est)])
+    print(json.dumps(result, indent=2), flush=True)
+    for name, odometry in (() if args.poses_only else
+                           (("true_poses", False), ("kiss_icp", True))):
         run, seconds = build(args.out / name, args.sim, cfg, odometry)
         metrics = run.evaluate(eval_cfg=eval_cfg)
         result[name] = {
@@ -68,9 +87,6 @@ def main() -> None:
             "miou": metrics["semantic"]["miou"],
         }
         print(name, json.dumps(result[name]), flush=True)
-    gt = open_dataset(args.sim).poses
-    est = read_kitti_poses(args.out / "kiss_icp" / "poses_kitti.txt")
-    result["pose_errors"] = pose_errors(est, gt[: len(est)])
     (args.out / "kiss_icp_poses.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))
 

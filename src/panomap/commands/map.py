@@ -74,7 +74,7 @@ def map_command(
         from panomap.odometry.run import odometry_dataset
 
         dataset = odometry_dataset(run.root, data, run.config, odometry, sequence, dataloader,
-                                   reader, progress=not quiet)
+                                   reader, progress=not quiet, reuse=resume)
     summary = run.train(dataset, device=device, resume=resume, progress=not quiet)
     _print_summary(run.root, summary)
 

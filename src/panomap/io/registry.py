@@ -13,11 +13,13 @@ from pathlib import Path
 from panomap.errors import ConfigError, DataError
 from panomap.io.base import Dataset
 from panomap.io.folder import FolderDataset
+from panomap.io.ouster import OusterCapture
 from panomap.io.rosbag import RosbagDataset
 from panomap.io.semantic_kitti import SemanticKittiSequence
 
 DATALOADERS: dict[str, type] = {
     RosbagDataset.name: RosbagDataset,
+    OusterCapture.name: OusterCapture,
     SemanticKittiSequence.name: SemanticKittiSequence,
     FolderDataset.name: FolderDataset,
 }
@@ -44,7 +46,7 @@ def detect_dataloader(path: Path) -> type:
             return cls
     raise DataError(
         f"{path}: is neither a SemanticKITTI dataset (sequences/ or velodyne/), a folder of"
-        " .ply/.pcd/.bin scans, nor a ROS bag or MCAP file."
+        " .ply/.pcd/.bin scans, nor a ROS bag, an MCAP file or an Ouster .pcap with its .json."
     )
 
 

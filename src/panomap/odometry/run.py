@@ -1,7 +1,7 @@
 """``map --odometry kiss-icp``: estimate the poses into the run folder, then map with them.
 
 The trajectory goes to RUN/poses_kitti.txt and RUN/poses_tum.txt. A resumed run whose folder
-already holds a complete trajectory reuses it, so resuming never re-estimates (and so never
+already holds the trajectory reuses it, so resuming never re-estimates (and so never
 moves) the poses the checkpoint was trained on. When the data carry poses of their own, the
 estimate starts at their first pose (KISS-ICP's own first pose is the identity), which puts the
 map in the data's world frame and lets it be scored against that frame's ground truth.
@@ -34,8 +34,10 @@ def first_pose(data: Path, sequence: str, dataloader: str | None, options: dict)
 
 def odometry_dataset(run_dir: Path, data: Path, cfg: Config, method: str = "kiss-icp",
                      sequence: str = "00", dataloader: str | None = None,
-                     options: dict | None = None, progress: bool = True) -> PosedScans:
-    """The scans of ``data`` posed by ``method``, the trajectory written to ``run_dir``."""
+                     options: dict | None = None, progress: bool = True,
+                     reuse: bool = False) -> PosedScans:
+    """The scans of ``data`` posed by ``method``, the trajectory written to ``run_dir``; with
+    ``reuse`` (a resumed run) the trajectory already there is read instead of estimated."""
     if method not in METHODS:
         from panomap.errors import ConfigError
 
@@ -44,7 +46,7 @@ def odometry_dataset(run_dir: Path, data: Path, cfg: Config, method: str = "kiss
     scans = open_unposed(Path(data), sequence, dataloader, **options)
     count = len(scans) if cfg.data.max_scans is None else min(cfg.data.max_scans, len(scans))
     kitti = Path(run_dir) / "poses_kitti.txt"
-    if kitti.is_file():
+    if reuse and kitti.is_file():
         poses = read_kitti_poses(kitti)
         if len(poses) != count:
             raise DataError(f"{kitti}: holds {len(poses)} poses for the {count} scans mapped; "

@@ -60,9 +60,12 @@ class UnposedScans(ScanFiles):
 
 def open_unposed(path: Path, sequence: str = "00", dataloader: str | None = None, **options):
     """The scans of ``path`` whatever poses it has or lacks."""
+    from panomap.io.ouster import OusterCapture, is_ouster_capture
     from panomap.io.registry import dataloader_class
     from panomap.io.rosbag import RosbagDataset, is_bag
 
+    if dataloader == OusterCapture.name or (dataloader is None and is_ouster_capture(path)):
+        return OusterCapture(Path(path), sequence, require_poses=False)
     name = dataloader or ("rosbag" if is_bag(Path(path)) else None)
     if name is not None and dataloader_class(name) is RosbagDataset:
         return RosbagDataset(Path(path), sequence, require_poses=False,
