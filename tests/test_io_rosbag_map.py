@@ -32,7 +32,10 @@ def cli(*argv: str) -> None:
 
 def map_run(data: Path, run: Path, cfg: Path, *extra: str) -> dict:
     cli("map", str(data), "--config", str(cfg), "--out", str(run), "-q", *extra)
-    return torch.load(run / "scene_model.pt", weights_only=False)
+    blob = torch.load(run / "scene_model.pt", weights_only=False)
+    for key in ("map_xyz_m", "map_train_ids"):
+        blob[key] = np.asarray(blob[key])
+    return blob
 
 
 @pytest.fixture(scope="module")
