@@ -200,3 +200,17 @@ def test_convert_writes_every_scan(tiny_city, tmp_path):
     assert res.exit_code == 0, res.output
     bag = open_dataset(out)
     assert len(bag) == 2 and Frames().sensor == bag.sensor_frame
+
+
+def test_a_missing_extra_is_named(monkeypatch):
+    import importlib.util
+
+    from panomap.errors import ConfigError
+    from panomap.io.extras import require
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "rosbags" else real(name, *a))
+    with pytest.raises(ConfigError, match=r"reading ROS bags needs the optional package 'rosbags'"
+                                          r"; install it with pip install 'panomap\[ros\]'"):
+        require("rosbags", "ros", "reading ROS bags")

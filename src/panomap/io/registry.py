@@ -16,10 +16,12 @@ from panomap.io.folder import FolderDataset
 from panomap.io.ouster import OusterCapture
 from panomap.io.rosbag import RosbagDataset
 from panomap.io.semantic_kitti import SemanticKittiSequence
+from panomap.io.velodyne import VelodyneCapture
 
 DATALOADERS: dict[str, type] = {
     RosbagDataset.name: RosbagDataset,
     OusterCapture.name: OusterCapture,
+    VelodyneCapture.name: VelodyneCapture,
     SemanticKittiSequence.name: SemanticKittiSequence,
     FolderDataset.name: FolderDataset,
 }
@@ -46,7 +48,7 @@ def detect_dataloader(path: Path) -> type:
             return cls
     raise DataError(
         f"{path}: is neither a SemanticKITTI dataset (sequences/ or velodyne/), a folder of"
-        " .ply/.pcd/.bin scans, nor a ROS bag, an MCAP file or an Ouster .pcap with its .json."
+        " .ply/.pcd/.bin scans, nor a ROS bag, an MCAP file or a .pcap capture."
     )
 
 

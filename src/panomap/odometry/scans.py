@@ -63,9 +63,12 @@ def open_unposed(path: Path, sequence: str = "00", dataloader: str | None = None
     from panomap.io.ouster import OusterCapture, is_ouster_capture
     from panomap.io.registry import dataloader_class
     from panomap.io.rosbag import RosbagDataset, is_bag
+    from panomap.io.velodyne import VelodyneCapture
 
     if dataloader == OusterCapture.name or (dataloader is None and is_ouster_capture(path)):
         return OusterCapture(Path(path), sequence, require_poses=False)
+    if dataloader == VelodyneCapture.name or (dataloader is None and VelodyneCapture.detect(path)):
+        return VelodyneCapture(Path(path), sequence, require_poses=False)
     name = dataloader or ("rosbag" if is_bag(Path(path)) else None)
     if name is not None and dataloader_class(name) is RosbagDataset:
         return RosbagDataset(Path(path), sequence, require_poses=False,

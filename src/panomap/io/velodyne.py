@@ -1,0 +1,164 @@
+"""Velodyne captures: a ``.pcap`` of VLP-16 / VLP-32C / HDL-32E / VLS-128 packets, decoded with
+``velodyne-decoder`` (the optional extra ``panomap[sensors]``).
+
+A ``.pcap`` with an Ouster JSON beside it is an Ouster capture (:mod:`panomap.io.ouster`); any
+other ``.pcap`` is taken for Velodyne, its model told from the product byte of the first data
+packet (HDL-64E packets carry none and are not supported here). Each full rotation is a scan
+(x, y, z in the sensor frame, intensity as remission). A capture holds no poses, so it is mapped
+with ``--odometry kiss-icp``. Frames are read in order, as for Ouster captures.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterator
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from panomap.errors import DataError
+from panomap.io import checks
+from panomap.io.base import Scan
+from panomap.io.extras import require
+
+PACKET_BYTES = 1206
+# Product id (the packet's last byte) -> velodyne_decoder model name.
+MODELS = {0x21: "HDL32E", 0x22: "VLP16", 0x28: "VLP32C", 0xA1: "VLS128"}
+
+
+def first_packets(path: Path, count: int = 1) -> list[bytes]:
+    import dpkt
+
+    out = []
+    with open(path, "rb") as f:
+        try:
+            for _, buf in dpkt.pcap.Reader(f):
+                data = dpkt.ethernet.Ethernet(buf)
+                while hasattr(data, "data"):
+                    data = data.data
+                if len(data) == PACKET_BYTES:
+                    out.append(bytes(data))
+                    if len(out) == count:
+                        break
+        except (ValueError, dpkt.dpkt.NeedData, dpkt.dpkt.UnpackError) as err:
+            raise DataError(f"{path}: is not a readable pcap file ({err}).") from None
+    return out
+
+
+class VelodyneCapture:
+    """``--dataloader velodyne``: the rotations of a Velodyne pcap, every pose the identity."""
+
+    name: ClassVar[str] = "velodyne"
+
+    @classmethod
+    def detect(cls, path: Path) -> bool:
+        from panomap.io.ouster import metadata_path
+
+        path = Path(path)
+        return path.is_file() and path.suffix == ".pcap" and metadata_path(path) is None
+
+    def __init__(self, root: Path | str, sequence: str | int | None = None, *,
+                 require_poses: bool = True) -> None:
+        require("velodyne_decoder", "sensors", "reading Velodyne captures")
+        self._root = Path(root)
+        if not self._root.is_file():
+            raise DataError(f"{self._root}: no such Velodyne capture (.pcap) file.")
+        packets = first_packets(self._root)
+        if not packets:
+            raise DataError(f"{self._root}: holds no {PACKET_BYTES}-byte Velodyne data packet.")
+        product = packets[0][-1]
+        if product not in MODELS:
+            raise DataError(f"{self._root}: Velodyne product id 0x{product:02x} is not one of "
+                            f"{', '.join(f'0x{k:02x} {v}' for k, v in MODELS.items())}.")
+        self.model = MODELS[product]
+        if require_poses:
+            raise DataError(f"{self._root}: a Velodyne capture holds no poses; map it with "
+                            "--odometry kiss-icp.")
+        self._iter: Iterator | None = None
+        self._next = 0
+        self.times = np.array([t for t, _ in self._scans()])
+        if len(self.times) == 0:
+            raise DataError(f"{self._root}: holds no complete {self.model} rotation.")
+        self._poses = np.tile(np.eye(4), (len(self.times), 1, 1))
+
+    def _scans(self) -> Iterator[tuple[float, np.ndarray]]:
+        import velodyne_decoder as vd
+
+        cfg = vd.Config(model=getattr(vd.Model, self.model))
+        try:
+            for stamp, points in vd.read_pcap(str(self._root), cfg):
+                yield float(getattr(stamp, "device", stamp)), points
+        except (ValueError, RuntimeError, struct.error) as err:
+            raise DataError(f"{self._root}: velodyne-decoder cannot read it ({err}).") from None
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def __getitem__(self, index: int) -> Scan:
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"scan {index} out of range for {len(self)} scans")
+        index %= len(self)
+        if self._iter is None or index < self._next:
+            self._iter, self._next = self._scans(), 0
+        for _, cloud in self._iter:
+            self._next += 1
+            if self._next - 1 == index:
+                points = np.ascontiguousarray(cloud[:, :3], dtype=np.float32)
+                checks.check_points(f"{self._root} rotation {index}", points)
+                return Scan(index, points, cloud[:, 3].astype(np.float32),
+                            self._poses[index].copy(), path=self._root)
+        raise DataError(f"{self._root}: rotation {index} could not be read again.")
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    @property
+    def poses(self) -> np.ndarray:
+        return self._poses
+
+    @property
+    def root(self) -> Path:
+        return self._root
+
+    def num_labelled(self) -> int:
+        return 0
+
+
+# VLP-16 laser order: elevation of each of the 16 channels of a firing, in degrees.
+VLP16_ELEVATION_DEG = (-15, 1, -13, 3, -11, 5, -9, 7, -7, 9, -5, 11, -3, 13, -1, 15)
+
+
+def write_vlp16_capture(path: Path, distances_m: np.ndarray, rotations: int = 3,
+                        start_s: float = 1000.0, intensity: int = 100) -> Path:
+    """A VLP-16 pcap at 10 Hz: every firing of laser ``k`` returns ``distances_m[k]``.
+
+    For tests: the packets follow the VLP-16 manual (12 blocks of 0xFFEE, azimuth in 0.01 deg
+    and 32 returns of 2 mm distance + reflectivity, then the microsecond timestamp, return mode
+    0x37 and product id 0x22) and go into Ethernet/IP/UDP frames on port 2368 with ``dpkt``.
+    """
+    import socket
+
+    import dpkt
+
+    dist = np.asarray(distances_m, np.float64).reshape(16)
+    returns = b"".join(struct.pack("<HB", int(round(d / 0.002)), intensity) for d in dist) * 2
+    t, azimuth = start_s, 0
+    with open(path, "wb") as f:
+        writer = dpkt.pcap.Writer(f)
+        for _ in range(rotations * 75):  # 75 packets x 12 blocks x 0.4 deg = one rotation
+            blocks = b"".join(b"\xff\xee" + struct.pack("<H", (azimuth + 40 * b) % 36000)
+                              + returns for b in range(12))
+            data = blocks + struct.pack("<I", int(t * 1e6) % 3_600_000_000) + bytes([0x37, 0x22])
+            udp = dpkt.udp.UDP(sport=2368, dport=2368, data=data)
+            udp.ulen = len(udp)
+            ip = dpkt.ip.IP(src=socket.inet_aton("192.168.1.201"),
+                            dst=socket.inet_aton("255.255.255.255"), p=dpkt.ip.IP_PROTO_UDP,
+                            data=udp)
+            ip.len = len(ip)
+            eth = dpkt.ethernet.Ethernet(src=b"\x00" * 6, dst=b"\xff" * 6,
+                                         type=dpkt.ethernet.ETH_TYPE_IP, data=ip)
+            writer.writepkt(bytes(eth), ts=t)
+            t += 0.1 / 75
+            azimuth += 480
+    return Path(path)

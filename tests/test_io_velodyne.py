@@ -1,0 +1,39 @@
+"""Velodyne captures: a VLP-16 pcap written packet by packet to the manual's layout, decoded by
+velodyne-decoder through --dataloader velodyne: every laser at its elevation and distance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from panomap.errors import DataError
+from panomap.io import open_dataset
+from panomap.io.velodyne import VLP16_ELEVATION_DEG, VelodyneCapture, write_vlp16_capture
+from panomap.odometry.scans import open_unposed
+
+
+def test_vlp16_rotations_read_back(tmp_path):
+    distances = 4.0 + 0.5 * np.arange(16)
+    pcap = write_vlp16_capture(tmp_path / "drive.pcap", distances, rotations=3)
+    with pytest.raises(DataError, match="holds no poses; map it with --odometry kiss-icp"):
+        open_dataset(pcap)
+    scans = open_unposed(pcap)
+    assert type(scans).name == "velodyne" and scans.model == "VLP16" and len(scans) >= 2
+    np.testing.assert_allclose(np.diff(scans.times), 0.1, atol=2e-3)
+    s = scans[1]
+    rng = np.linalg.norm(s.points, axis=1)
+    elev = np.degrees(np.arcsin(s.points[:, 2] / rng))
+    laser = {e: k for k, e in enumerate(VLP16_ELEVATION_DEG)}
+    want = distances[[laser[int(round(e))] for e in elev]]
+    # The decoder adds no lever arm for the VLP-16: ranges come back to the 2 mm unit.
+    np.testing.assert_allclose(rng, want, atol=0.004)
+    assert set(np.round(elev).astype(int)) == set(VLP16_ELEVATION_DEG)
+    assert len(s) > 16 * 800 and np.all(s.remission == 100)
+    assert len(scans[0]) > 0  # going back starts a new pass
+
+
+def test_not_a_pcap(tmp_path):
+    bad = tmp_path / "bad.pcap"
+    bad.write_bytes(b"not a capture at all")
+    with pytest.raises(DataError, match="is not a readable pcap file"):
+        VelodyneCapture(bad, require_poses=False)
