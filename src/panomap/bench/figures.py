@@ -33,7 +33,9 @@ def _bars(ax, t: Table, metric: str, log: bool = False) -> None:
     if not all(np.isnan(paper)):
         ax.plot(x, paper, "k_", markersize=18, markeredgewidth=2, label="paper (KITTI)")
         ax.legend(fontsize=7)
-    ax.set_xticks(x, labels, fontsize=7, rotation=0 if len(labels) < 6 else 30)
+    crowded = len(labels) >= 6 or max((len(lb) for lb in labels), default=0) > 12
+    ax.set_xticks(x, labels, fontsize=7, rotation=25 if crowded else 0,
+                  ha="right" if crowded else "center")
     ax.set_title(metric, fontsize=9)
     if log:
         ax.set_yscale("log")
