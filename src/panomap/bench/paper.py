@@ -48,8 +48,12 @@ def _growth(out: Path, data: Path, settings: BenchSettings, progress: bool,
 
 def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
                     settings: BenchSettings | None = None, progress: bool = True,
-                    growth: bool = True) -> dict:
-    """Run (or finish) every experiment, then write the tables and figures into ``out``."""
+                    growth: bool = True, tables_only: bool = False) -> dict:
+    """Run (or finish) every experiment, then write the tables and figures into ``out``.
+
+    ``tables_only`` runs nothing: the tables show the experiments finished so far ("-" for the
+    others), e.g. to look at an interrupted run.
+    """
     import torch
 
     from panomap.bench.figures import write_figures
@@ -63,8 +67,11 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
-    data = Path(data) if data is not None else ensure_city(out / "data", settings.city,
-                                                           settings.seed)
+    if data is not None:
+        data = Path(data)
+    else:
+        data = out / "data" if tables_only else ensure_city(out / "data", settings.city,
+                                                            settings.seed)
     phases = experiment_phases(settings)
     exps = phases[0] + phases[1]
     results, timings = {}, {}
@@ -72,6 +79,10 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
     for phase, todo in enumerate(phases):
         for exp in todo:
             done = load_result(out, exp.key)
+            if tables_only:
+                if done is not None:
+                    results[exp.key], timings[exp.key] = done, done.get("experiment_s")
+                continue
             n = len(results) + 1
             con.rule(f"[bold]{n}/{len(exps)} {exp.key}[/] ({exp.method}, {exp.preset}.yaml) "
                      f"{'done' if done is not None else 'running'}")
@@ -79,7 +90,8 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
             results[exp.key] = done or run_experiment(exp, settings, data, out, progress)
             timings[exp.key] = results[exp.key].get("experiment_s", time.perf_counter() - t0)
         if phase == 0 and growth:
-            grow = _growth(out, data, settings, progress, con)
+            grow = (load_result(out, "growth") if tables_only
+                    else _growth(out, data, settings, progress, con))
     tables = build_tables(results, exps, settings, grow)
     header = (f"panomap bench paper{' --quick' if quick else ''}: city '{settings.city}' "
               f"seed {settings.seed}, data {data}.")
@@ -87,6 +99,7 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
     atomic_write_text(out / "tables.csv", to_csv(tables))
     figures = write_figures(tables, out)
     summary = {"settings": asdict(settings), "data": str(data), "quick": quick,
+               "finished": [k for k in results], "tables_only": tables_only,
                "experiments": [e.key for e in exps], "experiment_s": timings,
                "total_s_this_session": time.perf_counter() - t_all,
                "figures": [str(p) for p in figures]}

@@ -52,9 +52,15 @@ def _pct(x):
     return None if x is None else 100.0 * x
 
 
+NO_SURFACE = "no surface"  # the experiment finished but its field has no zero level to mesh
+
+
 def _quality(r: dict) -> dict:
     """The per-map numbers Tables I, II and IV print."""
     p = r.get("paper") or {}
+    if r and r.get("paper") is None:
+        return {k: (NO_SURFACE if k != "mIoU (%)" and k != "mIoU-17 (%)" else v) for k, v in
+                _quality({**r, "paper": {}}).items()}
     return {"CD (m^2)": p.get("chamfer_sq_m2"), "CD-L1 (m)": p.get("chamfer_l1_m"),
             "mIoU (%)": _pct(_get(r, "semantic", "miou")),
             "mIoU-17 (%)": _pct(_get(r, "semantic", "miou_paper17")),
@@ -70,10 +76,17 @@ def _best(rows: list[list], col: int, lower: bool) -> int | None:
     return (min(vals) if lower else max(vals))[1]
 
 
+def _missing(rows: list[list], col: int) -> str | None:
+    """None when every row has a number in ``col``, else why there is no verdict."""
+    done = sum(isinstance(r[col], int | float) or r[col] == NO_SURFACE for r in rows)
+    return None if done == len(rows) else f"no verdict: {done} of {len(rows)} rows finished"
+
+
 def _ordering(rows, labels, col_cd, col_miou, expected: str) -> str:
+    why = _missing(rows, col_cd) or _missing(rows, col_miou)
+    if why:
+        return why
     bcd, bmi = _best(rows, col_cd, True), _best(rows, col_miou, False)
-    if bcd is None or bmi is None:
-        return "not enough finished rows to compare"
     cd_ok, mi_ok = labels[bcd] == expected, labels[bmi] == expected
     holds = "holds" if cd_ok and mi_ok else ("partly holds" if cd_ok or mi_ok else "does not hold")
     return (f"the paper's ordering ({expected} best) {holds} here: lowest CD {labels[bcd]}, "
@@ -142,7 +155,9 @@ def table_three(results: dict[str, dict], exps, growth: dict | None) -> list[Tab
     totals = {r[0]: r[3] for r in t.rows if r[3] is not None}
     tsdf = next((v for k, v in totals.items() if k.startswith("TSDF")), None)
     ours = [v for k, v in totals.items() if k.startswith("panomap")]
-    if tsdf is not None and ours:
+    if _missing(t.rows, 3):
+        t.verdict = _missing(t.rows, 3) + "."
+    elif tsdf is not None and ours:
         holds = "holds" if max(ours) < tsdf else "does not hold"
         t.verdict = (f"the paper's ordering (the TSDF far above panomap) {holds} here: "
                      f"TSDF {tsdf:.2f} MB vs panomap {min(ours):.2f}-{max(ours):.2f} MB.")
@@ -195,7 +210,9 @@ def table_four(results: dict[str, dict], exps) -> list[Table]:
             vals = [f"{PAPER_T4[n][0]} {PAPER_T4[n][1][c]}" for n in names]
             t.paper[(e.labels["method"], col)] = " / ".join(vals)
     best = _best(t.rows, 4, lower=False)
-    if best is not None:
+    if _missing(t.rows, 4):
+        t.verdict = _missing(t.rows, 4) + "."
+    elif best is not None:
         winner = t.rows[best][0]
         holds = "holds" if winner.startswith("panomap") else "does not hold"
         t.verdict = (f"the paper's ordering (panomap best in F) {holds} here: the highest "
@@ -211,7 +228,9 @@ def table_four(results: dict[str, dict], exps) -> list[Table]:
                        _pct(_get(bt, "0.5", "fscore")), _pct(_get(bt, "0.2", "fscore")),
                        _pct(_get(bt, "0.1", "fscore"))])
     best = _best(p.rows, 6, lower=False)
-    if best is not None:
+    if _missing(p.rows, 6):
+        p.verdict = _missing(p.rows, 6) + "."
+    elif best is not None:
         p.verdict = (f"at 0.1 m the best F is {p.rows[best][0]}'s (P@0.5 is 100 % by "
                      "construction here: accuracy distances over the 0.5 m truncation are "
                      "dropped).")

@@ -22,6 +22,9 @@ def paper(
     no_growth: Annotated[bool, typer.Option(
         "--no-growth", help="Skip Table III's memory-vs-scans curve (it simulates a long "
         "sequence).")] = False,
+    tables_only: Annotated[bool, typer.Option(
+        "--tables-only", help="Run nothing: write the tables of the experiments that --out "
+        "has finished so far.")] = False,
     growth_scans: Annotated[str | None, typer.Option(
         "--growth-scans", help="Scan counts of the growth curve, e.g. 100,300,1000 (default: "
         "those; --quick: 4,7,10).")] = None,
@@ -50,7 +53,8 @@ def paper(
                               f"'{growth_scans}'.")
         settings = replace(settings, growth_scans=counts)
     out_dir = out if out is not None else _timestamped(Path("results"), "bench-paper-")
-    run_paper_bench(out_dir, data=data, quick=quick, settings=settings, growth=not no_growth)
+    run_paper_bench(out_dir, data=data, quick=quick, settings=settings, growth=not no_growth,
+                    tables_only=tables_only)
 
 
 def register(app: typer.Typer) -> None:
