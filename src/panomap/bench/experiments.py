@@ -7,18 +7,20 @@ the short length is Table II's Fourier row) share one key, so it is trained once
 Training lengths. The paper's Table I trains "5" and "30" iterations (epochs) per new chunk of
 data. panomap's unit of new data is a keyframe, so the two lengths are 5 and 30 training steps
 per keyframe (``train.iterations_per_keyframe``) with no final pass (``--quick``: 2 and 6).
-Tables I and II use ``cpu.yaml``'s network, batch and losses at those lengths.
+Tables I and II use ``cpu_fourier.yaml``'s network, batch and losses at those lengths (the
+previous CPU default: the paper's losses on its three-layer samples; ``cpu.yaml`` trains on ray
+samples instead, so it is a row of Tables III-IV only).
 
 Sampling ablation. A switched-off layer gives its share of the off-surface points to the layers
-left on, in proportion to theirs (cpu.yaml: global 0.55, local 0.35, near 0.10), so every row
-has the same number of off-surface points.
+left on, in proportion to theirs (cpu_fourier.yaml: global 0.55, local 0.35, near 0.10), so
+every row has the same number of off-surface points.
 
 Presets (Tables III-IV) on the CPU: ``paper.yaml`` and ``authors.yaml`` are GPU settings (140k
 and 160k surface points per step). :func:`cpu_scaled` keeps their network, losses, learning rate,
 replay and sampling *ratios* and scales the batch down to ``surface_points`` (instance and
 off-surface counts by the same factor), takes one return per 10 cm voxel of a keyframe, uses
 every 3rd scan as a keyframe (the keyframes the TSDF and SIREN get) and the CPU schedule of
-``cpu.yaml`` (8 steps per keyframe, then 240 over the replay memory).
+``cpu_fourier.yaml`` (8 steps per keyframe, then 240 over the replay memory).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ class BenchSettings:
     seed: int = 0
     short_iterations: int = 5  # the paper's "5"
     long_iterations: int = 30  # the paper's "30"
-    preset_iterations_per_keyframe: int = 8  # the CPU schedule of Tables III-IV (cpu.yaml's)
+    preset_iterations_per_keyframe: int = 8  # the CPU schedule of Tables III-IV (cpu_fourier's)
     preset_final_iterations: int = 240
     surface_points: int = 4096  # per step, for the presets scaled to the CPU
     eval_points: int = 100_000  # samples per side of the reconstruction metrics

@@ -62,6 +62,7 @@ def memory_figure(t: Table, growth: Table | None, path: Path) -> Path:
         ax = axes[1]
         scans = [r[0] for r in growth.rows]
         for col, style in (("TSDF (MB)", "o-"), ("panomap cpu (MB)", "s-"),
+                           ("panomap cpu_fourier (MB)", "s-."),
                            ("panomap paper (MB)", "s--"), ("panomap authors (MB)", "s:"),
                            ("SIREN (MB)", "^-"), ("replay cpu.yaml (MB)", "x--"),
                            ("replay unbounded (MB)", "x:")):

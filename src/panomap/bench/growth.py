@@ -29,9 +29,9 @@ def network_bytes() -> dict[str, int]:
     from panomap.scene.model import SceneModel, model_bytes
 
     out = {}
-    for name in ("paper", "authors", "cpu"):
+    for name in ("paper", "authors", "cpu_fourier", "cpu"):
         out[name] = model_bytes(SceneModel(load_config(name).model, 1.0))
-    siren = siren_config(load_config("cpu"), 1.0, 1)
+    siren = siren_config(load_config("cpu_fourier"), 1.0, 1)
     out["siren"] = sdf_network_bytes(SceneModel(siren.model, 1.0))
     return out
 

@@ -96,7 +96,7 @@ def _ordering(rows, labels, col_cd, col_miou, expected: str) -> str:
 def table_one(results: dict[str, dict], exps, settings: BenchSettings) -> Table:
     cols = ["length", "sampling", "CD (m^2)", "mIoU (%)", "mIoU-17 (%)", "F@0.1 (%)",
             "F@0.5 (%)"]
-    t = Table("I", "Table I: three-layer sampling ablation (cpu.yaml network, Fourier)", cols,
+    t = Table("I", "Table I: three-layer sampling ablation (cpu_fourier.yaml network)", cols,
               label_columns=2)
     verdicts = []
     for length in ("short", "long"):
@@ -165,13 +165,15 @@ def table_three(results: dict[str, dict], exps, growth: dict | None) -> list[Tab
     if growth and growth.get("rows"):
         g = Table("III-growth", f"Table III (growth): memory vs scans on {growth['data']}",
                   ["scans", "keyframes", "TSDF (MB)", "panomap cpu (MB)",
+                   "panomap cpu_fourier (MB)",
                    "panomap paper (MB)", "panomap authors (MB)", "SIREN (MB)",
                    "replay cpu.yaml (MB)", "replay unbounded (MB)"])
         for row in growth["rows"]:
-            g.rows.append([row["scans"], row["keyframes"], row["tsdf_bytes"] / 1e6,
-                           row["model_cpu_bytes"] / 1e6, row["model_paper_bytes"] / 1e6,
-                           row["model_authors_bytes"] / 1e6, row["model_siren_bytes"] / 1e6,
-                           row["replay_cpu_bytes"] / 1e6, row["replay_unbounded_bytes"] / 1e6])
+            g.rows.append([row["scans"], row["keyframes"]] + [
+                None if row.get(k) is None else row[k] / 1e6 for k in (
+                    "tsdf_bytes", "model_cpu_bytes", "model_cpu_fourier_bytes",
+                    "model_paper_bytes", "model_authors_bytes", "model_siren_bytes",
+                    "replay_cpu_bytes", "replay_unbounded_bytes")])
         first, last = growth["rows"][0], growth["rows"][-1]
         grow = last["tsdf_bytes"] / max(first["tsdf_bytes"], 1)
         g.verdict = (f"from {first['scans']} to {last['scans']} scans the TSDF grows {grow:.1f}x "
