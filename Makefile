@@ -10,7 +10,7 @@ UV := $(BIN)/uv
 # The tests read bags, MCAP and sensor captures and run KISS-ICP, so they need these extras too.
 EXTRAS ?= --extra dev --extra ros --extra odometry --extra sensors
 
-.PHONY: demo test lint setup lock lock-check clean
+.PHONY: demo test lint setup lock lock-check clean browser viewer-js
 
 setup: $(STAMP)
 
@@ -26,9 +26,19 @@ $(STAMP): pyproject.toml uv.lock
 demo: setup
 	$(BIN)/panomap demo
 
-test: setup
+test: setup browser
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
+
+# The viewer's tests drive Debian's headless Chromium through its chromedriver (no browser
+# download at run time); install both when they are missing (~50 s).
+browser:
+	@dpkg -s chromium chromium-driver >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq chromium chromium-driver >/dev/null; }
+
+# Rebuild the viewer's vendored three.js bundle from npm (js/package-lock.json pins it); only
+# needed when js/ changes: the bundle is committed, so installing panomap needs no Node.
+viewer-js:
+	cd js && npm ci --no-audit --no-fund && npm run build
 
 lint: setup
 	$(BIN)/ruff check .

@@ -30,6 +30,7 @@ from panomap.commands import (
     mesh,
     prior,
     simulate,
+    view,
 )
 from panomap.errors import PanomapError
 
@@ -55,6 +56,7 @@ baseline.register(app)
 convert.register(app)
 bench.register(app)
 demo.register(app)
+view.register(app)
 
 
 def _version(value: bool) -> None:

@@ -56,6 +56,9 @@ class Trainer:
         self.final_done = 0
         self.stats = {"iterations": 0, "points": 0, "train_s": 0.0, "dropped_out_of_bounds": 0,
                       "removed_dynamic": 0, "keyframes": 0, "last_terms": {}}
+        # callable(event, trainer, terms): "step" after each step, "keyframe" after each keyframe
+        # (the loss history and the live viewer in panomap.viz.viewer.live use it).
+        self.callbacks: list = []
 
     @property
     def num_keyframes(self) -> int:
@@ -83,6 +86,8 @@ class Trainer:
         self.stats["iterations"] += 1
         self.stats["points"] += len(b.surf_xyz) + len(b.off_xyz) + b.counts.get("ray", 0)
         self.stats["last_terms"] = terms
+        for cb in self.callbacks:
+            cb("step", self, terms)
         return terms
 
     def train_keyframe(self, kf) -> None:
@@ -103,6 +108,8 @@ class Trainer:
         self.stats["removed_dynamic"] += kf.removed_dynamic
         self.stats["keyframes"] += 1
         self.next_keyframe = kf.number + 1
+        for cb in self.callbacks:
+            cb("keyframe", self, None)
 
     def train_final(self, bar=None) -> None:
         """Consolidation over the whole memory (no 'newest' keyframe: all points are old)."""
