@@ -116,10 +116,11 @@ class LiveView:
             return
         self.refresh(trainer, f"keyframe {k}/{trainer.num_keyframes}")
 
-    def refresh(self, trainer, message: str) -> None:
+    def refresh(self, trainer, message: str, done: bool = False) -> None:
         t0 = time.perf_counter()
         scene = live_scene(trainer, self.mesh_cfg, self.title, self.version + 1)
         add_loss(scene, self.history.data if self.history else None)
+        scene.meta["live_done"] = done
         self.version += 1
         self.server.set_scene(scene, message=f"live: {message}, {scene.num_faces:,} triangles")
         self.last_s = time.perf_counter() - t0
@@ -182,7 +183,7 @@ def start_live_view(trainer, history: LossHistory | None, every: int, host: str,
 def keep_serving(live: LiveView, trainer=None) -> None:
     """After training: show the final map (also coarse) and serve it until Ctrl-C."""
     if trainer is not None:
-        live.refresh(trainer, "training done")
+        live.refresh(trainer, "training done", done=True)
     print(f"training done; the live view stays at {live.server.url} until Ctrl-C", flush=True)
     try:
         while True:

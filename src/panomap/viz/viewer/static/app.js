@@ -8,7 +8,7 @@ const DTYPES = { f4: Float32Array, u1: Uint8Array, u4: Uint32Array };
 const embedded = document.getElementById("panomap-scene");
 
 const S = {
-  version: -1, manifest: null, arrays: {}, fitted: false, loading: false,
+  version: -1, manifest: null, arrays: {}, userMoved: false, loading: false,
   classOn: {}, base: "semantic", cars: "completed", colour: "classes",
   showTrajectory: true, showReplay: false, groups: [], carObjects: [], pinned: null,
 };
@@ -25,6 +25,8 @@ const camera = new T.PerspectiveCamera(50, 1, 0.1, 1e5);
 camera.up.set(0, 0, 1);
 const controls = new T.OrbitControls(camera, renderer.domElement);
 controls.addEventListener("change", () => render());
+// Until the user turns the view, each refresh frames the whole (growing) map.
+controls.addEventListener("start", () => { S.userMoved = true; });
 const root = new T.Group();
 scene.add(root);
 
@@ -335,7 +337,7 @@ async function refresh() {
     S.manifest = m; S.arrays = A; S.version = m.version;
     build(m, A);
     buildPanel(m);
-    if (!S.fitted && m.semantic) { fitCamera(A.semantic_pos); S.fitted = true; }
+    if (!S.userMoved && m.semantic) fitCamera(A.semantic_pos);
     applyState();
     document.body.dataset.version = String(m.version);
     document.body.dataset.ready = m.semantic ? "scene" : "empty";
