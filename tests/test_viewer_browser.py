@@ -179,6 +179,9 @@ def test_map_view_shows_the_map_growing(browser, tiny_city, viewer_run, tmp_path
         m = browser.execute_script("return window.panomap.state.manifest")
         assert m["live_done"] is True and m["semantic"]["faces"] > 100
         assert m["trajectory"]["keyframes"] == 4 and len(m["loss"]["iteration"]) > 10
+        if os.environ.get("PANOMAP_VIEWER_SHOT"):
+            shot = Path(os.environ["PANOMAP_VIEWER_SHOT"])
+            browser.save_screenshot(str(shot.with_name(shot.stem + "_live.png")))
         live_img = _canvas(browser)
         assert _share(live_img, ROAD) > 0.005 and float((live_img.min(axis=2) >= 250).mean()) < 0.95
     finally:

@@ -92,29 +92,33 @@ class LiveView:
 
     The refreshes are held to ``budget`` (10 %) of the training time: a refresh is skipped when
     its cost, estimated by the last one, would take the spent viewer time above that share of
-    the training wall time so far. ``log`` keeps (keyframe, triangles, seconds) per refresh.
+    the training wall time so far. During the final consolidation (no keyframes) it refreshes
+    whenever that budget allows. ``log`` keeps (keyframe, triangles, seconds) per refresh.
     """
 
-    def __init__(self, server, history: LossHistory | None, resolution_m: float = 1.0,
+    def __init__(self, server, history: LossHistory | None, mesh_cfg: MeshConfig,
                  every: int = 5, budget: float = 0.10, title: str = "panomap map"):
         self.server, self.history, self.every, self.budget = server, history, every, budget
-        self.mesh_cfg = MeshConfig(resolution_m=resolution_m, mask_distance_m=None)
+        self.mesh_cfg = mesh_cfg
         self.title, self.version = title, 1
         self.t_start = time.perf_counter()
         self.viewer_s, self.last_s, self.skipped = 0.0, 0.0, 0
         self.log: list[dict] = []
 
     def __call__(self, event: str, trainer, terms: dict | None) -> None:
-        if event != "keyframe":
-            return
-        k = trainer.next_keyframe
-        if k % self.every and k != trainer.num_keyframes:
-            return
+        k, K = trainer.next_keyframe, trainer.num_keyframes
+        if event == "keyframe":
+            if k % self.every and k != K:
+                return
+        elif not (event == "step" and k == K):  # steps count only in the final consolidation,
+            return  # which has no keyframes but may be most of the training time
         train_wall = time.perf_counter() - self.t_start - self.viewer_s
         if self.log and self.viewer_s + self.last_s > self.budget * train_wall:
-            self.skipped += 1
+            self.skipped += event == "keyframe"
             return
-        self.refresh(trainer, f"keyframe {k}/{trainer.num_keyframes}")
+        what = f"keyframe {k}/{K}" if event == "keyframe" else \
+            f"final iteration {trainer.final_done + 1}/{trainer.cfg.train.final_iterations}"
+        self.refresh(trainer, what)
 
     def refresh(self, trainer, message: str, done: bool = False) -> None:
         t0 = time.perf_counter()
@@ -125,8 +129,8 @@ class LiveView:
         self.server.set_scene(scene, message=f"live: {message}, {scene.num_faces:,} triangles")
         self.last_s = time.perf_counter() - t0
         self.viewer_s += self.last_s
-        self.log.append({"keyframe": int(trainer.next_keyframe), "faces": scene.num_faces,
-                         "seconds": self.last_s})
+        self.log.append({"keyframe": int(trainer.next_keyframe), "final": trainer.final_done,
+                         "faces": scene.num_faces, "seconds": self.last_s})
 
     def summary(self) -> dict:
         wall = time.perf_counter() - self.t_start
@@ -171,8 +175,12 @@ def start_live_view(trainer, history: LossHistory | None, every: int, host: str,
 
     title = f"panomap map: {Path(trainer.run_dir).resolve().name} (live)"
     server = ViewerServer(ViewScene(base_meta(title, 1, live=True)), host, port).start()
-    live = LiveView(server, history, coarse_factor * trainer.cfg.mesh.resolution_m, every,
-                    title=title)
+    m = trainer.cfg.mesh
+    res = coarse_factor * m.resolution_m
+    # The near-the-map mask must stay at least a coarse cell wide, or it cuts the coarse surface.
+    mask = None if m.mask_distance_m is None else max(m.mask_distance_m, res)
+    mesh_cfg = m.model_copy(update={"resolution_m": res, "mask_distance_m": mask})
+    live = LiveView(server, history, mesh_cfg, every, title=title)
     trainer.callbacks.append(live)
     Console().print(f"live view: {server.url} (re-meshed at {live.mesh_cfg.resolution_m:g} m "
                     f"every {every} keyframes)", highlight=False)
