@@ -63,30 +63,14 @@ VIEWER_FAST = {
 
 @pytest.fixture(scope="session")
 def viewer_run(tiny_city: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A tiny run with every layer the viewer shows: mesh, panoptic cars, loss history, and
-    ``RUN/data`` pointing at the city as the demo lays it out."""
-    import torch
-
+    """A tiny run with every layer the viewer shows: mesh, panoptic cars, loss history, and the
+    data it was made from (so the trajectory)."""
     from panomap.config import load_config, with_overrides
-    from panomap.instance.pipeline import run_instances
-    from panomap.io import open_dataset
-    from panomap.mesh.scene_mesh import mesh_scene
-    from panomap.runs import write_resolved_config
-    from panomap.scene import SceneMap
-    from panomap.scene.trainer import Trainer
-    from panomap.viz.viewer.live import LossHistory
+    from panomap.run import Run
 
-    run = tmp_path_factory.mktemp("viewer") / "run"
-    run.mkdir()
-    (run / "data").symlink_to(tiny_city)
     cfg = with_overrides(load_config("cpu"), "viewer test", **VIEWER_FAST)
-    write_resolved_config(run, cfg)
-    trainer = Trainer(cfg, open_dataset(tiny_city), run, torch.device("cpu"))
-    history = LossHistory(run, cfg.loss)
-    trainer.callbacks.append(history)
-    trainer.run(progress=False)
-    history.save()
-    mesh_scene(SceneMap.load(run), cfg.mesh, run / "mesh" / "scene.ply", progress=False)
-    run_instances(run, open_dataset(tiny_city), cfg.instance, cfg.sampling.keyframe_every,
-                  progress=False)
-    return run
+    run = Run.create(tmp_path_factory.mktemp("viewer") / "run", cfg, data=tiny_city)
+    run.train(progress=False)
+    run.mesh(progress=False)
+    run.complete_instances(progress=False)
+    return run.root

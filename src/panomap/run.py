@@ -7,6 +7,7 @@ This is the one place that names the files of a run folder::
     RUN/checkpoint.pt        the resumable training state
     RUN/scene_model.pt       the trained scene map (panomap.scene.SceneMap.load)
     RUN/map_summary.json     what training did (keyframes, iterations, time, memory)
+    RUN/loss.json, loss.png  every training step's loss terms, and their plot
     RUN/mesh/scene.ply       the semantic mesh;  RUN/mesh/panoptic.ply  with the completed cars
     RUN/metrics.json         the evaluation against the ground truth
     RUN/instances/           the completed cars (see panomap.instance.pipeline)
@@ -50,6 +51,7 @@ class Run:
         self.checkpoint = self.root / CHECKPOINT_NAME
         self.scene_model = self.root / SCENE_MODEL_NAME
         self.map_summary = self.root / "map_summary.json"
+        self.loss_json, self.loss_png = self.root / "loss.json", self.root / "loss.png"
         self.mesh_path = self.root / "mesh" / "scene.ply"
         self.panoptic_path = self.root / "mesh" / "panoptic.ply"
         self.metrics = self.root / "metrics.json"
@@ -111,7 +113,7 @@ class Run:
         import shutil
 
         for p in (self.checkpoint, self.scene_model, self.map_summary, self.metrics,
-                  self.demo_json, self.run_json):
+                  self.demo_json, self.run_json, self.loss_json, self.loss_png):
             p.unlink(missing_ok=True)
         for d in (self.root / "mesh", self.instances_dir, self.root / "tsdf"):
             shutil.rmtree(d, ignore_errors=True)
@@ -191,18 +193,24 @@ class Run:
                             "`panomap map`.")
 
     def train(self, dataset=None, device: str | None = None, resume: bool = False,
-              progress: bool = True) -> dict:
-        """Train the scene model (from the checkpoint when ``resume``); writes map_summary.json."""
+              progress: bool = True, callbacks: tuple = ()) -> dict:
+        """Train the scene model (from the checkpoint when ``resume``); writes map_summary.json
+        and the loss history with its plot. ``callbacks`` join ``Trainer.callbacks`` (the live
+        viewer is one)."""
         from panomap.device import pick_device
         from panomap.scene.trainer import Trainer
+        from panomap.viz.loss import LossHistory
 
         cfg = self.config
         dev = pick_device(device or cfg.train.device)
         trainer = Trainer(cfg, dataset if dataset is not None else self.dataset(), self.root, dev)
         if resume and self.checkpoint.is_file():
             trainer.load_checkpoint(self.checkpoint)
+        history = LossHistory(self.loss_json, self.loss_png, cfg.loss)
+        trainer.callbacks.extend([history, *callbacks])
         t0 = time.perf_counter()
         summary = trainer.run(progress=progress)
+        history.save()
         summary["wall_s"] = time.perf_counter() - t0
         summary["device"] = str(dev)
         self.write_json(self.map_summary, summary)

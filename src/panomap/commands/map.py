@@ -40,6 +40,14 @@ def map_command(
     odometry: Annotated[str | None, typer.Option(
         "--odometry", help="kiss-icp: estimate the poses from the scans (written to "
         "RUN/poses_kitti.txt and poses_tum.txt), for scans without poses.")] = None,
+    view: Annotated[
+        bool, typer.Option("--view", help="Show the map growing in a browser while it trains.")
+    ] = False,
+    view_every: Annotated[
+        int, typer.Option("--view-every", min=1, help="Re-mesh for the view every N keyframes.")
+    ] = 5,
+    port: Annotated[int, typer.Option("--port", help="The view's port; 0 = any free.")] = 8080,
+    host: Annotated[str, typer.Option("--host", help="The view's bind address.")] = "127.0.0.1",
 ) -> None:
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
@@ -75,8 +83,20 @@ def map_command(
 
         dataset = odometry_dataset(run.root, data, run.config, odometry, sequence, dataloader,
                                    reader, progress=not quiet, reuse=resume)
-    summary = run.train(dataset, device=device, resume=resume, progress=not quiet)
+    live = None
+    if view:
+        from panomap.viz.viewer.live import keep_serving, start_live_view
+
+        live = start_live_view(run.config, f"panomap map: {run.root.resolve().name} (live)",
+                               view_every, host, port)
+    summary = run.train(dataset, device=device, resume=resume, progress=not quiet,
+                        callbacks=(live,) if live else ())
+    if live is not None:
+        summary["viewer"] = live.summary()
+        run.write_json(run.map_summary, summary)
     _print_summary(run.root, summary)
+    if live is not None:
+        keep_serving(live)
 
 
 def _print_summary(run_dir: Path, s: dict) -> None:
@@ -100,6 +120,8 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         ("query map (weights + mesher points)", f"{s['query_map_bytes'] / 1e6:.2f} MB"),
         ("mapping state (+ replay, optimiser)", f"{s['mapping_state_bytes'] / 1e6:.2f} MB"),
         ("metres per unit", f"{s['half_extent_m']:.1f}"),
+        *([("live view", "{refreshes} refreshes, {viewer_s:.1f} s = {share:.1%} of training "
+                             "time".format(**s["viewer"]))] if "viewer" in s else []),
         ("last loss terms", " ".join(f"{k}={v:.3g}" for k, v in s["loss_terms"].items())),
     ]
     for k, v in rows:

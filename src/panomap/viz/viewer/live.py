@@ -1,90 +1,20 @@
-"""Trainer callbacks: the loss history (and its PNG) and the live view while mapping.
+"""The live view while mapping: a trainer callback that re-meshes the map coarsely and shows it.
 
 A callback is any ``callable(event, trainer, terms)`` in ``Trainer.callbacks``; the trainer calls
 it with ``"step"`` after every optimiser step (``terms`` = that step's loss terms) and with
 ``"keyframe"`` after every keyframe. Nothing here reaches into the trainer beyond what it owns
-publicly (model, normaliser, replay memory, dataset poses, stats).
+publicly (model, normaliser, replay memory, dataset poses, stats, callbacks).
 """
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
-from panomap.config import LossConfig, MeshConfig
-from panomap.io.atomic import atomic_write_text
+from panomap.config import Config, MeshConfig
+from panomap.viz.loss import LossHistory
 from panomap.viz.viewer.scene import ViewScene, add_loss, add_mesh_layer, add_trajectory, base_meta
-
-LOSS_JSON, LOSS_PNG = "loss.json", "loss.png"
-TERMS = ("eik", "surf", "normal", "off", "sem")
-
-
-class LossHistory:
-    """Every step's loss terms and their weighted total; ``save`` writes loss.json and loss.png.
-
-    A resumed run continues the history it finds in ``RUN/loss.json``.
-    """
-
-    def __init__(self, run_dir: Path, loss_cfg: LossConfig):
-        self.run_dir = Path(run_dir)
-        w = loss_cfg
-        self.weights = {"eik": w.eikonal_weight, "surf": w.surface_weight,
-                        "normal": w.normal_weight, "off": w.off_surface_weight,
-                        "sem": w.semantic_weight}
-        self.data: dict[str, list[float]] = {"iteration": [], "total": [],
-                                             **{k: [] for k in TERMS}}
-        path = self.run_dir / LOSS_JSON
-        if path.is_file():
-            try:
-                old = json.loads(path.read_text())
-                if set(old) == set(self.data):
-                    self.data = old
-            except ValueError:
-                pass  # a torn or foreign file: start the history again
-
-    def __call__(self, event: str, trainer, terms: dict | None) -> None:
-        if event != "step" or not terms:
-            return
-        self.data["iteration"].append(int(trainer.stats["iterations"]))
-        for k in TERMS:
-            self.data[k].append(float(terms.get(k, 0.0)))
-        self.data["total"].append(sum(self.weights[k] * float(terms.get(k, 0.0)) for k in TERMS))
-
-    def save(self) -> Path | None:
-        if not self.data["iteration"]:
-            return None
-        atomic_write_text(self.run_dir / LOSS_JSON, json.dumps(self.data) + "\n")
-        return plot_loss(self.data, self.run_dir / LOSS_PNG)
-
-
-def plot_loss(data: dict, out_png: Path) -> Path:
-    """The total and each term against the iteration, log scale (matplotlib, headless)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from panomap.io.atomic import atomic_write
-
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    x = np.asarray(data["iteration"])
-    for k in ("total", *TERMS):
-        y = np.asarray(data[k], dtype=float)
-        if np.any(y > 0):
-            ax.plot(x, np.where(y > 0, y, np.nan), lw=1.6 if k == "total" else 0.9,
-                    color="black" if k == "total" else None, label=k)
-    ax.set_yscale("log")
-    ax.set_xlabel("iteration")
-    ax.set_ylabel("loss")
-    ax.grid(alpha=0.3)
-    ax.legend(ncol=6, fontsize=8, loc="upper right")
-    fig.tight_layout()
-    atomic_write(Path(out_png), lambda tmp: fig.savefig(tmp, format="png", dpi=90), ".png")
-    plt.close(fig)
-    return Path(out_png)
 
 
 class LiveView:
@@ -96,16 +26,17 @@ class LiveView:
     whenever that budget allows. ``log`` keeps (keyframe, triangles, seconds) per refresh.
     """
 
-    def __init__(self, server, history: LossHistory | None, mesh_cfg: MeshConfig,
-                 every: int = 5, budget: float = 0.10, title: str = "panomap map"):
-        self.server, self.history, self.every, self.budget = server, history, every, budget
-        self.mesh_cfg = mesh_cfg
+    def __init__(self, server, mesh_cfg: MeshConfig, every: int = 5, budget: float = 0.10,
+                 title: str = "panomap map"):
+        self.server, self.mesh_cfg, self.every, self.budget = server, mesh_cfg, every, budget
+        self.trainer = None  # the one whose callback this is (known from its first call)
         self.title, self.version = title, 1
         self.t_start = time.perf_counter()
         self.viewer_s, self.last_s, self.skipped = 0.0, 0.0, 0
         self.log: list[dict] = []
 
     def __call__(self, event: str, trainer, terms: dict | None) -> None:
+        self.trainer = trainer
         k, K = trainer.next_keyframe, trainer.num_keyframes
         if event == "keyframe":
             if k % self.every and k != K:
@@ -123,7 +54,8 @@ class LiveView:
     def refresh(self, trainer, message: str, done: bool = False) -> None:
         t0 = time.perf_counter()
         scene = live_scene(trainer, self.mesh_cfg, self.title, self.version + 1)
-        add_loss(scene, self.history.data if self.history else None)
+        history = next((c for c in trainer.callbacks if isinstance(c, LossHistory)), None)
+        add_loss(scene, history.data if history is not None else None)
         scene.meta["live_done"] = done
         self.version += 1
         self.server.set_scene(scene, message=f"live: {message}, {scene.num_faces:,} triangles")
@@ -163,35 +95,33 @@ def live_scene(trainer, mesh_cfg: MeshConfig, title: str, version: int) -> ViewS
     return scene
 
 
-def start_live_view(trainer, history: LossHistory | None, every: int, host: str, port: int,
+def start_live_view(cfg: Config, title: str, every: int, host: str, port: int,
                     coarse_factor: float = 4.0) -> LiveView:
-    """Serve an empty live page now and refresh it from the trainer's keyframe callbacks; the
-    mesh is ``coarse_factor`` times coarser than the run's own meshing resolution."""
+    """Serve an empty live page now; the returned callback (for ``Trainer.callbacks``) refreshes
+    it. The mesh is ``coarse_factor`` times coarser than ``cfg.mesh.resolution_m``."""
     import sys
 
     from rich.console import Console
 
     from panomap.viz.viewer.server import ViewerServer
 
-    title = f"panomap map: {Path(trainer.run_dir).resolve().name} (live)"
-    server = ViewerServer(ViewScene(base_meta(title, 1, live=True)), host, port).start()
-    m = trainer.cfg.mesh
+    m = cfg.mesh
     res = coarse_factor * m.resolution_m
     # The near-the-map mask must stay at least a coarse cell wide, or it cuts the coarse surface.
     mask = None if m.mask_distance_m is None else max(m.mask_distance_m, res)
     mesh_cfg = m.model_copy(update={"resolution_m": res, "mask_distance_m": mask})
-    live = LiveView(server, history, mesh_cfg, every, title=title)
-    trainer.callbacks.append(live)
-    Console().print(f"live view: {server.url} (re-meshed at {live.mesh_cfg.resolution_m:g} m "
-                    f"every {every} keyframes)", highlight=False)
+    server = ViewerServer(ViewScene(base_meta(title, 1, live=True)), host, port).start()
+    live = LiveView(server, mesh_cfg, every, title=title)
+    Console().print(f"live view: {server.url} (re-meshed at {res:g} m every {every} keyframes)",
+                    highlight=False)
     sys.stdout.flush()
     return live
 
 
-def keep_serving(live: LiveView, trainer=None) -> None:
+def keep_serving(live: LiveView) -> None:
     """After training: show the final map (also coarse) and serve it until Ctrl-C."""
-    if trainer is not None:
-        live.refresh(trainer, "training done", done=True)
+    if live.trainer is not None:
+        live.refresh(live.trainer, "training done", done=True)
     print(f"training done; the live view stays at {live.server.url} until Ctrl-C", flush=True)
     try:
         while True:

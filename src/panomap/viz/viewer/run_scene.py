@@ -1,8 +1,8 @@
 """A run folder to the viewer's :class:`ViewScene`: every layer the run has files for.
 
-Reads ``mesh/scene.ply`` (required), ``mesh/panoptic.ply`` with ``instances/`` (when
-``panomap instances`` ran), ``scene_model.pt``'s map points (the replay memory), ``loss.json``,
-and the trajectory from the data (``--data``, or ``RUN/data`` as the demo writes it).
+Reads, through :class:`panomap.Run`'s layout, the semantic mesh (required), the panoptic mesh
+with the instances (when ``panomap instances`` ran), the scene model's map points (the replay
+memory), the loss history, and the trajectory from the data the run records (or ``data``).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.errors import DataError
+from panomap.run import Run
 from panomap.viz.viewer.scene import (
     ViewScene,
     add_cars,
@@ -24,23 +25,19 @@ from panomap.viz.viewer.scene import (
     base_meta,
 )
 
-SCENE_PLY = Path("mesh") / "scene.ply"
-PANOPTIC_PLY = Path("mesh") / "panoptic.ply"
-LOSS_JSON = "loss.json"
+
+def check_viewable(run_dir: Path) -> Run:
+    """The run, or one sentence when it cannot be shown (no folder, no mesh)."""
+    run = Run.open(run_dir)
+    if not run.mesh_path.is_file():
+        raise DataError(f"{run.root}: has no {run.mesh_path.relative_to(run.root)}; make it with "
+                        f"`panomap mesh {run.root}`.")
+    return run
 
 
-def check_viewable(run_dir: Path) -> None:
-    """One sentence when the run cannot be shown (no folder, no mesh)."""
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise DataError(f"{run_dir}: run folder does not exist.")
-    if not (run_dir / SCENE_PLY).is_file():
-        raise DataError(f"{run_dir}: has no {SCENE_PLY}; make it with `panomap mesh {run_dir}`.")
-
-
-def load_cars(run_dir: Path, pan) -> list[dict]:
+def load_cars(run: Run, pan) -> list[dict]:
     """The completed cars of the panoptic mesh, with their facts from ``instances.json``."""
-    path = run_dir / "instances" / "instances.json"
+    path = run.instances_dir / "instances.json"
     try:
         records = {int(r["instance_id"]): r for r in json.loads(path.read_text())["cars"]}
     except (OSError, ValueError, KeyError, TypeError) as err:
@@ -50,7 +47,7 @@ def load_cars(run_dir: Path, pan) -> list[dict]:
         f = pan.faces[pan.face_instance == iid]
         used, inverse = np.unique(f.reshape(-1), return_inverse=True)
         rec = records.get(int(iid), {})
-        obs_path = run_dir / "instances" / "observed" / f"{int(iid)}.npz"
+        obs_path = run.instances_dir / "observed" / f"{int(iid)}.npz"
         observed = np.zeros((0, 3), np.float32)
         if obs_path.is_file():
             with np.load(obs_path, allow_pickle=False) as z:
@@ -62,12 +59,11 @@ def load_cars(run_dir: Path, pan) -> list[dict]:
     return cars
 
 
-def trajectory_from_data(data: Path, keyframe_every: int, max_scans: int | None):
+def trajectory(dataset, keyframe_every: int, max_scans: int | None):
     """Sensor positions of every scan and of the keyframes (the trainer's choice of scans)."""
-    from panomap.io import open_dataset
     from panomap.scene.stream import keyframe_indices
 
-    poses = np.asarray(open_dataset(data).poses)
+    poses = np.asarray(dataset.poses)
     positions = poses[:, :3, 3]
     kf = keyframe_indices(len(poses), keyframe_every, max_scans)
     return positions, positions[kf]
@@ -76,45 +72,38 @@ def trajectory_from_data(data: Path, keyframe_every: int, max_scans: int | None)
 def run_scene(run_dir: Path, data: Path | None = None, gt: Path | None = None,
               replay: bool = True) -> ViewScene:
     """Everything ``panomap view RUN`` shows, read from the run folder."""
-    from panomap.config import Config, load_config
     from panomap.mesh.ply import read_semantic_ply
 
-    run_dir = Path(run_dir)
-    check_viewable(run_dir)
-    cfg = load_config(run_dir / "config.yaml") if (run_dir / "config.yaml").is_file() else Config()
-    scene = ViewScene(base_meta(f"panomap: {run_dir.resolve().name}"))
-    m = read_semantic_ply(run_dir / SCENE_PLY)
+    run = check_viewable(run_dir)
+    cfg = run.config
+    scene = ViewScene(base_meta(f"panomap: {run.root.resolve().name}"))
+    m = read_semantic_ply(run.mesh_path)
     if len(m["faces"]) == 0:
-        raise DataError(f"{run_dir / SCENE_PLY}: holds no triangles to show.")
+        raise DataError(f"{run.mesh_path}: holds no triangles to show.")
     add_mesh_layer(scene, "semantic", m["vertices"], m["faces"], m["semantic"])
-    if (run_dir / PANOPTIC_PLY).is_file():
+    if run.panoptic_path.is_file():
         from panomap.instance.panoptic import read_panoptic_ply
 
-        pan = read_panoptic_ply(run_dir / PANOPTIC_PLY)
+        pan = read_panoptic_ply(run.panoptic_path)
         stuff = pan.face_instance == 0
         used, inverse = np.unique(pan.faces[stuff].reshape(-1), return_inverse=True)
         v_cls = np.zeros(len(pan.vertices), np.uint8)
         v_cls[pan.faces.reshape(-1)] = np.repeat(pan.face_semantic, 3)
         add_mesh_layer(scene, "panoptic", pan.vertices[used], inverse.reshape(-1, 3),
                        v_cls[used], pan.face_semantic[stuff])
-        add_cars(scene, load_cars(run_dir, pan))
-    data = data if data is not None else (run_dir / "data" if (run_dir / "data").is_dir() else None)
-    if data is not None:
-        positions, kf = trajectory_from_data(data, cfg.sampling.keyframe_every, cfg.data.max_scans)
+        add_cars(scene, load_cars(run, pan))
+    if data is not None or run.data_path is not None:
+        positions, kf = trajectory(run.dataset(data), cfg.sampling.keyframe_every,
+                                   cfg.data.max_scans)
         add_trajectory(scene, positions, kf)
-    if replay and (run_dir / "scene_model.pt").is_file():
-        from panomap.scene.checkpoint import load_torch
+    if replay and run.scene_model.is_file():
+        from panomap.scene import SceneMap
 
-        blob = load_torch(run_dir / "scene_model.pt", ("map_xyz_m", "map_train_ids"))
-        add_replay(scene, np.asarray(blob["map_xyz_m"]), np.asarray(blob["map_train_ids"]))
+        add_replay(scene, *SceneMap.load(run.root).map_points())
     if gt is not None:
         from panomap.eval.ground_truth import load_gt_points
 
         add_error(scene, m["vertices"], load_gt_points(gt)[0])
-    loss_path = run_dir / LOSS_JSON
-    if loss_path.is_file():
-        try:
-            add_loss(scene, json.loads(loss_path.read_text()))
-        except ValueError as err:
-            raise DataError(f"{loss_path}: is not a loss history ({err}).") from None
+    if run.loss_json.is_file():
+        add_loss(scene, run.read_json(run.loss_json))
     return scene
