@@ -161,8 +161,11 @@ def test_export_opens_offline(browser, viewer_run, tmp_path):
 def test_map_view_shows_the_map_growing(browser, tiny_city, viewer_run, tmp_path):
     import json
 
+    from panomap.config import dump_config, load_config, with_overrides
+
     cfg = tmp_path / "fast.yaml"
-    cfg.write_text((viewer_run / "config.yaml").read_text())
+    dump_config(with_overrides(load_config(viewer_run / "config.yaml"), "live test",
+                               train={"final_iterations": 10}), cfg)
     run = tmp_path / "live"
     proc, url = _start(["map", str(tiny_city), "--config", str(cfg), "--out", str(run), "-q",
                         "--view", "--view-every", "1", "--port", "0"], "live view:")

@@ -22,7 +22,8 @@ class LiveView:
 
     The refreshes are held to ``budget`` (10 %) of the training time: a refresh is skipped when
     its cost, estimated by the last one, would take the spent viewer time above that share of
-    the training wall time so far. During the final consolidation (no keyframes) it refreshes
+    the training wall time so far, or when less than ``last cost / budget`` seconds have passed
+    since the last one. During the final consolidation (no keyframes) it refreshes
     whenever that budget allows. ``log`` keeps (keyframe, triangles, seconds) per refresh.
     """
 
@@ -32,7 +33,7 @@ class LiveView:
         self.trainer = None  # the one whose callback this is (known from its first call)
         self.title, self.version = title, 1
         self.t_start = time.perf_counter()
-        self.viewer_s, self.last_s, self.skipped = 0.0, 0.0, 0
+        self.viewer_s, self.last_s, self.last_end, self.skipped = 0.0, 0.0, 0.0, 0
         self.log: list[dict] = []
 
     def __call__(self, event: str, trainer, terms: dict | None) -> None:
@@ -43,8 +44,12 @@ class LiveView:
                 return
         elif not (event == "step" and k == K):  # steps count only in the final consolidation,
             return  # which has no keyframes but may be most of the training time
-        train_wall = time.perf_counter() - self.t_start - self.viewer_s
-        if self.log and self.viewer_s + self.last_s > self.budget * train_wall:
+        now = time.perf_counter()
+        train_wall = now - self.t_start - self.viewer_s
+        # Both the total and each interval keep the share: a refresh of c seconds waits for
+        # c / budget seconds of training, so refreshes come evenly, not in a burst at the end.
+        if self.log and (self.viewer_s + self.last_s > self.budget * train_wall
+                         or (now - self.last_end) * self.budget < self.last_s):
             self.skipped += event == "keyframe"
             return
         what = f"keyframe {k}/{K}" if event == "keyframe" else \
@@ -59,7 +64,8 @@ class LiveView:
         scene.meta["live_done"] = done
         self.version += 1
         self.server.set_scene(scene, message=f"live: {message}, {scene.num_faces:,} triangles")
-        self.last_s = time.perf_counter() - t0
+        self.last_end = time.perf_counter()
+        self.last_s = self.last_end - t0
         self.viewer_s += self.last_s
         self.log.append({"keyframe": int(trainer.next_keyframe), "final": trainer.final_done,
                          "faces": scene.num_faces, "seconds": self.last_s})

@@ -296,7 +296,7 @@ function lossPlot(loss) {
   const Y = (v) => 6 + (H - 24) * (1 - (Math.log10(v) - lo) / (hi - lo));
   g.font = "10px sans-serif"; g.fillStyle = "#444";
   g.fillText(`1e${hi.toFixed(1)}`, 0, 12); g.fillText(`1e${lo.toFixed(1)}`, 0, H - 18);
-  g.fillText(`iteration ${x[x.length - 1]}`, W - 90, H - 4);
+  g.fillText(`iteration ${x[x.length - 1]}`, W - 90, 12);
   keys.forEach((k, j) => {
     g.strokeStyle = g.fillStyle = colours[j % colours.length];
     g.beginPath();
