@@ -110,14 +110,15 @@ def _tsdf(run: Run, voxel_m: float, resume: bool, con: Console) -> dict:
 
 
 def _render(run: Run, preset: str, voxel_m: float, con: Console) -> dict:
-    from panomap.viz.render import render_ply
+    # From the viewer's scene description, so these pictures and `panomap view` agree.
+    from panomap.viz.viewer.run_scene import render_run
 
     _stage(con, "render")
     out = {}
     with con.status("rendering the panomap and TSDF meshes"):
-        out["panomap"] = str(render_ply(run.mesh_path, run.render_path("panomap"),
+        out["panomap"] = str(render_run(run.root, run.render_path("panomap"),
                                         f"panomap ({preset} city)"))
-        out["tsdf"] = str(render_ply(run.baseline("tsdf").mesh_path, run.render_path("tsdf"),
+        out["tsdf"] = str(render_run(run.baseline("tsdf").root, run.render_path("tsdf"),
                                      f"TSDF {voxel_m:g} m ({preset} city)"))
     return out
 

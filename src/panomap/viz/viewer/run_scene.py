@@ -23,6 +23,7 @@ from panomap.viz.viewer.scene import (
     add_replay,
     add_trajectory,
     base_meta,
+    layer_arrays,
 )
 
 
@@ -69,18 +70,25 @@ def trajectory(dataset, keyframe_every: int, max_scans: int | None):
     return positions, positions[kf]
 
 
-def run_scene(run_dir: Path, data: Path | None = None, gt: Path | None = None,
-              replay: bool = True) -> ViewScene:
-    """Everything ``panomap view RUN`` shows, read from the run folder."""
+def semantic_scene(run: Run) -> ViewScene:
+    """The scene with only its semantic mesh (what the demo's renders draw, too)."""
     from panomap.mesh.ply import read_semantic_ply
 
-    run = check_viewable(run_dir)
-    cfg = run.config
     scene = ViewScene(base_meta(f"panomap: {run.root.resolve().name}"))
     m = read_semantic_ply(run.mesh_path)
     if len(m["faces"]) == 0:
         raise DataError(f"{run.mesh_path}: holds no triangles to show.")
     add_mesh_layer(scene, "semantic", m["vertices"], m["faces"], m["semantic"])
+    return scene
+
+
+def run_scene(run_dir: Path, data: Path | None = None, gt: Path | None = None,
+              replay: bool = True) -> ViewScene:
+    """Everything ``panomap view RUN`` shows, read from the run folder."""
+    run = check_viewable(run_dir)
+    cfg = run.config
+    scene = semantic_scene(run)
+    vertices = scene.arrays["semantic_pos"].reshape(-1, 3)
     if run.panoptic_path.is_file():
         from panomap.instance.panoptic import read_panoptic_ply
 
@@ -103,7 +111,17 @@ def run_scene(run_dir: Path, data: Path | None = None, gt: Path | None = None,
     if gt is not None:
         from panomap.eval.ground_truth import load_gt_points
 
-        add_error(scene, m["vertices"], load_gt_points(gt)[0])
+        add_error(scene, vertices, load_gt_points(gt)[0])
     if run.loss_json.is_file():
         add_loss(scene, run.read_json(run.loss_json))
     return scene
+
+
+def render_run(run_dir: Path, out_png: Path, title: str = "") -> Path:
+    """The demo's PNG of a run's semantic mesh, drawn from the viewer's scene description (the
+    same faces, classes and palette the page shows), by :func:`panomap.viz.render.render_views`."""
+    from panomap.viz.render import render_views
+
+    scene = semantic_scene(check_viewable(run_dir))
+    v, f, c = layer_arrays(scene, "semantic")
+    return render_views(v, f, c, out_png, title)
