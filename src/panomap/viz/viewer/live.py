@@ -117,6 +117,13 @@ def start_live_view(cfg: Config, title: str, every: int, host: str, port: int,
     mask = None if m.mask_distance_m is None else max(m.mask_distance_m, res)
     mesh_cfg = m.model_copy(update={"resolution_m": res, "mask_distance_m": mask})
     server = ViewerServer(ViewScene(base_meta(title, 1, live=True)), host, port).start()
+    # Import the meshing stack now (trimesh alone took 9 s here under load), so the first
+    # refresh costs what the others cost and the budget paces them by a fair estimate.
+    import skimage.measure  # noqa: F401
+    import trimesh  # noqa: F401
+
+    import panomap.mesh.scene_mesh  # noqa: F401
+
     live = LiveView(server, mesh_cfg, every, title=title)
     Console().print(f"live view: {server.url} (re-meshed at {res:g} m every {every} keyframes)",
                     highlight=False)
