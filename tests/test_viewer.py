@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from panomap.cli import main
-from panomap.scene.stream import keyframe_indices
+from panomap.io.preprocess import keyframe_indices
 from panomap.viz.viewer.export import export_html
 from panomap.viz.viewer.run_scene import run_scene
 from panomap.viz.viewer.scene import ERROR_BAR_MAX_M

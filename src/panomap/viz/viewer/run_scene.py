@@ -62,7 +62,7 @@ def load_cars(run: Run, pan) -> list[dict]:
 
 def trajectory(dataset, keyframe_every: int, max_scans: int | None):
     """Sensor positions of every scan and of the keyframes (the trainer's choice of scans)."""
-    from panomap.scene.stream import keyframe_indices
+    from panomap.io.preprocess import keyframe_indices
 
     poses = np.asarray(dataset.poses)
     positions = poses[:, :3, 3]
