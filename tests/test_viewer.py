@@ -134,3 +134,16 @@ def test_view_refuses_bad_input_in_one_sentence(viewer_run, tmp_path, capsys):
         capsys, ["view", str(viewer_run), "--export", str(tmp_path / "x.html"), "--gt",
                  str(bad_gt)])
     assert not Path(tmp_path / "x.html").exists()
+
+
+def test_a_geometry_only_map_keeps_its_own_colours(tmp_path):
+    from panomap.mesh.ply import write_semantic_ply
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 1]], float)
+    f = np.array([[0, 1, 2], [1, 3, 2]])
+    rgb = np.array([[10, 20, 30], [40, 50, 60], [70, 80, 90], [100, 110, 120]], np.uint8)
+    write_semantic_ply(tmp_path / "mesh" / "scene.ply", v, f, rgb, np.zeros(4, np.uint8))
+    s = run_scene(tmp_path, replay=False)
+    assert np.array_equal(s.arrays["semantic_rgb"].reshape(-1, 3), rgb)
+    labelled = run_scene(tmp_path.parent / tmp_path.name, replay=False)  # same file, same answer
+    assert "semantic_rgb" in labelled.arrays

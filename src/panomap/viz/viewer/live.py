@@ -93,7 +93,13 @@ def live_scene(trainer, mesh_cfg: MeshConfig, title: str, version: int) -> ViewS
         finally:
             trainer.model.train(was_training)  # SceneMap puts the model in eval mode
         if len(sm.mesh.faces):
-            add_mesh_layer(scene, "semantic", sm.mesh.vertices, sm.mesh.faces, sm.labels)
+            rgb = None
+            if not sm.labels.any():  # no labelled points yet (or none at all): by height
+                from panomap.mesh.colour import geometry_colors
+
+                rgb = geometry_colors(sm.mesh.vertices, sm.mesh.faces, "height")
+            add_mesh_layer(scene, "semantic", sm.mesh.vertices, sm.mesh.faces, sm.labels,
+                           rgb=rgb)
     poses = np.asarray(trainer.dataset.poses)[:, :3, 3]
     done = trainer.indices[:trainer.next_keyframe]
     if done:

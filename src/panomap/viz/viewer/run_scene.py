@@ -78,7 +78,9 @@ def semantic_scene(run: Run) -> ViewScene:
     m = read_semantic_ply(run.mesh_path)
     if len(m["faces"]) == 0:
         raise DataError(f"{run.mesh_path}: holds no triangles to show.")
-    add_mesh_layer(scene, "semantic", m["vertices"], m["faces"], m["semantic"])
+    unlabelled = not m["semantic"].any()  # a geometry-only map: keep the PLY's own colours
+    add_mesh_layer(scene, "semantic", m["vertices"], m["faces"], m["semantic"],
+                   rgb=m["colors"] if unlabelled else None)
     return scene
 
 

@@ -65,9 +65,13 @@ def vertex_shade(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def add_mesh_layer(scene: ViewScene, prefix: str, vertices: np.ndarray, faces: np.ndarray,
-                   vertex_class: np.ndarray, face_class: np.ndarray | None = None) -> dict:
+                   vertex_class: np.ndarray, face_class: np.ndarray | None = None,
+                   rgb: np.ndarray | None = None) -> dict:
     """Arrays ``<prefix>_pos/_cls/_shade/_index``; faces sorted by class so that the page draws
-    one group per class and a legend toggle hides a group without rebuilding the mesh."""
+    one group per class and a legend toggle hides a group without rebuilding the mesh.
+
+    ``rgb`` (V, 3) replaces the class palette: a geometry-only map (no labels, every vertex
+    class 0) is coloured by height or normal in its PLY, and the page shows those colours."""
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     vertex_class = np.asarray(vertex_class)
     fcls = face_labels(faces, vertex_class) if face_class is None else np.asarray(face_class)
@@ -80,6 +84,8 @@ def add_mesh_layer(scene: ViewScene, prefix: str, vertices: np.ndarray, faces: n
     scene.add(f"{prefix}_cls", vertex_class, "u1")
     scene.add(f"{prefix}_shade", vertex_shade(np.asarray(vertices, np.float64), faces), "u1")
     scene.add(f"{prefix}_index", faces[order], "u4")
+    if rgb is not None:
+        scene.add(f"{prefix}_rgb", rgb, "u1")
     layer = {"prefix": prefix, "vertices": int(len(vertices)), "faces": int(len(faces)),
              "groups": groups,
              "face_counts": {int(c): int(counts[c]) for c in np.flatnonzero(counts)}}
@@ -88,11 +94,12 @@ def add_mesh_layer(scene: ViewScene, prefix: str, vertices: np.ndarray, faces: n
 
 
 def layer_arrays(scene: ViewScene, prefix: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A mesh layer's vertices (V, 3), faces (F, 3) and palette colours (V, 3 uint8), unshaded."""
+    """A mesh layer's vertices (V, 3), faces (F, 3) and colours (V, 3 uint8), unshaded."""
     a = scene.arrays
     return (a[f"{prefix}_pos"].reshape(-1, 3).astype(np.float64),
             a[f"{prefix}_index"].reshape(-1, 3).astype(np.int64),
-            TRAIN_COLORS_RGB[a[f"{prefix}_cls"]])
+            a[f"{prefix}_rgb"].reshape(-1, 3) if f"{prefix}_rgb" in a
+            else TRAIN_COLORS_RGB[a[f"{prefix}_cls"]])
 
 
 def classes_meta() -> list[dict]:

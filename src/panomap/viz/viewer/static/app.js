@@ -78,6 +78,15 @@ function classColours(cls, shade, palette) {
   return out;
 }
 
+function rgbColours(rgb, shade) {
+  const out = new Float32Array(rgb.length);
+  for (let i = 0; i < shade.length; i++) {
+    const s = shade[i] / 65025;
+    out[3 * i] = rgb[3 * i] * s; out[3 * i + 1] = rgb[3 * i + 1] * s; out[3 * i + 2] = rgb[3 * i + 2] * s;
+  }
+  return out;
+}
+
 function errorColours(err, shade, bar) {
   const out = new Float32Array(err.length * 3), n = bar.lut.length - 1;
   for (let i = 0; i < err.length; i++) {
@@ -100,7 +109,9 @@ function flatColours(n, rgb, shade) {
 function meshLayer(layer, A, palette) {
   const p = layer.prefix, g = new T.BufferGeometry();
   g.setAttribute("position", new T.BufferAttribute(A[p + "_pos"], 3));
-  g.setAttribute("color", new T.BufferAttribute(classColours(A[p + "_cls"], A[p + "_shade"], palette), 3));
+  const own = A[p + "_rgb"]; // a geometry-only map brings its own colours (by height)
+  g.setAttribute("color", new T.BufferAttribute(own ? rgbColours(own, A[p + "_shade"])
+    : classColours(A[p + "_cls"], A[p + "_shade"], palette), 3));
   g.setIndex(new T.BufferAttribute(A[p + "_index"], 1));
   const mats = layer.groups.map((gr, i) => {
     g.addGroup(gr.start, gr.count, i);
