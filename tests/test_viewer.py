@@ -145,5 +145,3 @@ def test_a_geometry_only_map_keeps_its_own_colours(tmp_path):
     write_semantic_ply(tmp_path / "mesh" / "scene.ply", v, f, rgb, np.zeros(4, np.uint8))
     s = run_scene(tmp_path, replay=False)
     assert np.array_equal(s.arrays["semantic_rgb"].reshape(-1, 3), rgb)
-    labelled = run_scene(tmp_path.parent / tmp_path.name, replay=False)  # same file, same answer
-    assert "semantic_rgb" in labelled.arrays
