@@ -89,6 +89,16 @@ def _share(img: np.ndarray, train_id: int, tol: int = 12) -> float:
     return float((np.abs(img - rgb).max(axis=2) <= tol).mean())
 
 
+def _shaded_share(img: np.ndarray, train_id: int, tol: float = 12) -> float:
+    """Share of pixels showing a class's colour under the page's fixed light (walls are the
+    colour times 0.4-1; buildings show mostly walls from the street)."""
+    rgb = TRAIN_COLORS_RGB[train_id].astype(np.float64)
+    p = img.astype(np.float64)
+    s = p @ rgb / (rgb @ rgb)
+    near = np.abs(p - s[..., None] * rgb).max(axis=2) <= tol
+    return float((near & (s >= 0.4) & (s <= 1.05)).mean())
+
+
 def _changed(a: np.ndarray, b: np.ndarray) -> int:
     return int((np.abs(a - b).max(axis=2) > 30).sum())
 
@@ -118,7 +128,7 @@ def test_page_shows_the_map_and_its_layers_switch(browser, served):
     base = _canvas(browser)
     white = float((base.min(axis=2) >= 250).mean())
     assert white < 0.9, "the view is blank"
-    assert _share(base, ROAD) > 0.02 and _share(base, BUILDING) > 0.001
+    assert _share(base, ROAD) > 0.02 and _shaded_share(base, BUILDING) > 0.002
 
     _click(browser, f"cls-{ROAD}")  # the legend's toggle hides the road
     no_road = _canvas(browser)
@@ -155,7 +165,7 @@ def test_export_opens_offline(browser, viewer_run, tmp_path):
     browser.get(out.as_uri())  # no server runs for this one
     assert _wait_ready(browser) == "scene"
     img = _canvas(browser)
-    assert _share(img, ROAD) > 0.02 and _share(img, BUILDING) > 0.001
+    assert _share(img, ROAD) > 0.02 and _shaded_share(img, BUILDING) > 0.002
 
 
 def test_map_view_shows_the_map_growing(browser, tiny_city, viewer_run, tmp_path):
