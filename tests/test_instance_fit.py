@@ -40,7 +40,8 @@ def test_front_back_flip_is_found_on_a_half_car(prior) -> None:
     result = fit_car(prior, truth.flipped(), world, None,
                      FitSettings(iterations=30, max_points=1000, grid_resolution=48))
     assert result is not None and result.flipped
-    assert np.cos(result.box.yaw - yaw) == pytest.approx(1.0, abs=1e-9)
+    # Turned round; the pose refinement may move the yaw by a little, not by degrees.
+    assert np.cos(result.box.yaw - yaw) > np.cos(np.radians(3.0))
     whole = sample_mesh_points(car.mesh, 10000, seed=4) @ R.T + pos
     got = reconstruction_metrics(sample_mesh_points(result.mesh, 10000), whole, 0.1)
     assert got["chamfer_l1_m"] < 0.08  # metres, hidden rear half included
@@ -57,3 +58,51 @@ def test_free_space_points_lie_between_sensor_and_hit() -> None:
         t = np.linalg.norm(f, axis=1)
         assert np.all(t < d) and np.all(t > 0)
         assert np.allclose(np.cross(f, hit), 0.0, atol=1e-9)  # on the ray
+
+
+def test_pose_correction_maps_unit_points_like_the_corrected_box() -> None:
+    from panomap.instance.fit import PoseCorrection, _canonical
+
+    box = CarBox(np.array([3.0, -2.0, 0.8]), np.array([4.5, 1.8, 1.5]), 0.7)
+    corr = PoseCorrection(0.1, (0.02, -0.03, 0.01), np.log(1.08))
+    q = np.random.default_rng(0).uniform(-0.4, 0.4, (50, 3))
+    c, s = np.cos(corr.yaw), np.sin(corr.yaw)
+    u = np.exp(corr.log_scale) * q @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]).T
+    u += np.asarray(corr.shift)
+    assert np.allclose(corr.apply(box).from_unit(q), box.from_unit(u))
+    pose = torch.tensor([corr.yaw, *corr.shift, corr.log_scale], dtype=torch.float64)
+    back = _canonical(torch.as_tensor(u), pose).numpy()
+    assert np.allclose(back, q)
+
+
+def test_pose_refinement_corrects_a_wrong_yaw_and_centre(prior) -> None:
+    torch.set_num_threads(1)
+    car = make_car(HELDOUT_SEED_BASE + 5, "hatchback")
+    pts = sample_mesh_points(car.mesh, 4000, seed=3)
+    pts = pts[pts[:, 1] < 0.0]  # one side only
+    truth = CarBox(np.array([0.0, 0.0, car.size_m[2] / 2]), np.array(car.size_m), 0.0)
+    wrong = CarBox(truth.center + [0.2, -0.15, 0.0], truth.size * 1.06, np.radians(8.0))
+    cfg = FitSettings(iterations=60, max_points=800, grid_resolution=40)
+    fixed = fit_car(prior, wrong, pts, None, FitSettings(**{**vars(cfg), "refine_pose": False}))
+    refined = fit_car(prior, wrong, pts, None, cfg)
+
+    def yaw_err(b: CarBox) -> float:  # modulo the front/back flip
+        return abs(np.angle(np.exp(2j * b.yaw))) / 2
+
+    assert yaw_err(refined.box) < 0.5 * yaw_err(wrong)
+    assert np.linalg.norm(refined.box.center[:2]) < np.linalg.norm(wrong.center[:2])
+    # The refined completion explains the points better than the one stuck with the wrong box.
+    assert refined.residual_m < fixed.residual_m
+    whole = sample_mesh_points(car.mesh, 8000, seed=4)
+    got = reconstruction_metrics(sample_mesh_points(refined.mesh, 8000), whole, 0.1)
+    assert got["chamfer_l1_m"] < 0.08
+
+
+def test_residual_is_the_mean_distance_to_the_surface() -> None:
+    import trimesh
+
+    from panomap.instance.fit import surface_residual_m
+
+    cube = trimesh.creation.box((2.0, 2.0, 2.0))
+    pts = np.array([[0.0, 0.0, 1.1], [0.0, 0.0, 0.7], [1.0, 0.0, 0.0]])
+    assert surface_residual_m(cube, pts) == pytest.approx((0.1 + 0.3 + 0.0) / 3, abs=1e-5)

@@ -85,3 +85,41 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
     for c in report["cars"]:
         m = c["methods"]["prior"]
         assert 0.0 <= m["f_0.05"] <= m["f_0.1"] <= 1.0
+
+
+def test_a_car_the_prior_does_not_fit_keeps_the_scene_faces_and_is_marked(tmp_path) -> None:
+    import trimesh
+
+    from panomap.config import InstanceConfig
+    from panomap.instance.box import CarBox
+    from panomap.instance.extract import CarObservation
+    from panomap.instance.panoptic import merge_cars
+    from panomap.instance.pipeline import complete_cars, resolve_prior
+    from panomap.instance.prior import CarPrior
+
+    torch.set_num_threads(1)
+    # Not a car: the points of a 4 m x 2 m wall, 1.5 m high, in a car-sized box.
+    rng = np.random.default_rng(0)
+    pts = np.c_[rng.uniform(-2, 2, 600), np.zeros(600), rng.uniform(0.1, 1.5, 600)]
+    box = CarBox(np.array([0.0, 0.4, 0.75]), np.array([4.0, 1.8, 1.5]), 0.0)
+    car = CarObservation(7, pts, np.tile([0.0, -6.0, 1.7], (600, 1)), box)
+    prior = CarPrior.load(resolve_prior("priors/car.pt"))
+    fast = dict(fit_iterations=10, fit_max_points=300, grid_resolution=32)
+    records, items, failed = complete_cars([car], prior, InstanceConfig(
+        **fast, max_fit_residual_m=0.01), tmp_path, progress=False)
+    assert not failed and records[0]["completion"] == "scene"
+    assert records[0]["residual_m"] > 0.01 and items[0][1] is None
+    kept, _, _ = complete_cars([car], prior, InstanceConfig(**fast, max_fit_residual_m=10.0),
+                               tmp_path, progress=False)
+    assert kept[0]["completion"] == "prior"
+    # In the map the scene's car faces stay and take the instance id; the road stays stuff.
+    scene_car = trimesh.creation.box((3.8, 1.6, 1.2))
+    scene_car.apply_translation([0.0, 0.4, 0.75])
+    road = trimesh.creation.box((20.0, 20.0, 0.1))
+    road.apply_translation([0.0, 0.0, -0.05])
+    both = trimesh.util.concatenate([scene_car, road])
+    sem = np.r_[np.full(len(scene_car.faces), CAR_TRAIN_ID), np.full(len(road.faces), 0)]
+    pan = merge_cars(np.asarray(both.vertices), np.asarray(both.faces), sem, items)
+    assert len(pan.faces) == len(both.faces)
+    assert np.all(pan.face_instance[: len(scene_car.faces)] == 7)
+    assert np.all(pan.face_instance[len(scene_car.faces):] == 0)

@@ -218,6 +218,11 @@ class InstanceConfig(Section):
     min_width_m: float = Field(1.7, gt=0.0)
     min_height_m: float = Field(1.4, gt=0.0)
     box_margin_m: float = Field(0.2, ge=0.0, description="Scene faces this near a box go.")
+    fit_pose: bool = Field(True, description="Refine the box's yaw, centre and scale in the fit.")
+    fit_mirror: bool = Field(True, description="Use each point's left-right mirror image too.")
+    max_fit_residual_m: float = Field(
+        0.08, gt=0.0, description="A completion farther than this (mean distance of the car's "
+        "points to it) is not pasted: the scene's own faces stay, tagged with the car's id.")
 
 
 class OdometryConfig(Section):

@@ -56,11 +56,12 @@ def instances(
     began = time.monotonic()
     summary = run.complete_instances(dataset, cfg, cars=cars, progress=not quiet)
     table = Table(title=f"instances ({time.monotonic() - began:.0f} s)")
-    for col in ("id", "points", "length m", "flipped", "fit loss"):
+    for col in ("id", "points", "length m", "flipped", "fit loss", "residual m", "map has"):
         table.add_column(col, justify="right")
     for r in summary.completed:
         table.add_row(str(r["instance_id"]), str(r["num_points"]), f"{r['size_m'][0]:.2f}",
-                      "yes" if r["flipped"] else "no", f"{r['fit_loss']:.4f}")
+                      "yes" if r["flipped"] else "no", f"{r['fit_loss']:.4f}",
+                      f"{r['residual_m']:.3f}", r["completion"])
     con = Console()
     con.print(table)
     con.print(f"completed {len(summary.completed)} cars; skipped "

@@ -24,7 +24,9 @@ from panomap.instance.render import render_comparison
 from panomap.io.atomic import atomic_write_text
 from panomap.mesh.sample import load_mesh, sample_mesh_points
 
-METHODS = ("prior", "poisson", "bpa", "siren", "scene")
+# "chosen" is what the panoptic map holds: the prior's completion where it fitted the car's
+# points, the scene crop where the pipeline kept the scene's geometry (``"completion": "scene"``).
+METHODS = ("prior", "poisson", "bpa", "siren", "scene", "chosen")
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,9 @@ def _method_mesh(method: str, run_dir: Path, rec: dict, obs, box: CarBox, cfg, c
         return siren_mesh(obs["points"], obs["origins"], box, SirenSettings(steps=cfg.siren_steps))
     if method == "scene":
         return _scene_crop(run_dir, box, cache)
+    if method == "chosen":
+        chosen = "scene" if rec.get("completion") == "scene" else "prior"
+        return _method_mesh(chosen, run_dir, rec, obs, box, cfg, cache)
     raise DataError(f"unknown method '{method}'; choose from {', '.join(METHODS)}.")
 
 
@@ -95,6 +100,12 @@ def _metrics(mesh, gt_pts: np.ndarray, cfg: EvalSettings) -> dict | None:
     out = {"chamfer_sq_m2": scores[0]["chamfer_sq_m2"], "chamfer_l1_m": scores[0]["chamfer_l1_m"]}
     out.update({f"f_{t:g}": s["fscore"] for t, s in zip(cfg.thresholds_m, scores, strict=True)})
     return out
+
+
+def score_completion(mesh, truth, cfg: EvalSettings = EvalSettings()) -> dict | None:
+    """One completion (a world trimesh, or None) against the whole true mesh of its car: both
+    Chamfer distances and the F-score at each threshold, as in :func:`evaluate_run`."""
+    return _metrics(mesh, sample_mesh_points(truth, cfg.num_points, seed=0), cfg)
 
 
 def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings(),
@@ -120,7 +131,7 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
         for method in cfg.methods:
             meshes[method] = _method_mesh(method, run_dir, rec, obs, box, cfg, cache)
             row["methods"][method] = _metrics(meshes[method], gt_pts, cfg)
-            if meshes[method] is not None and method not in ("prior", "scene"):
+            if meshes[method] is not None and method not in ("prior", "scene", "chosen"):
                 out = run_dir / "instances" / "baselines" / method / f"{iid}.ply"
                 out.parent.mkdir(parents=True, exist_ok=True)
                 meshes[method].export(out)

@@ -7,6 +7,15 @@ The fit starts from the training code that explains the points best, runs Adam o
 decoder frozen, and is done for both headings of the box; the heading with the lower loss wins
 (the 180-degree ambiguity). The winner is meshed by marching cubes on the unit cube and mapped
 back to the world.
+
+Detected boxes are wrong by a few degrees, decimetres and per cent, so the fit also refines a
+small pose correction of the box (yaw, a shift and an isotropic scale, :class:`PoseCorrection`)
+jointly with z, each held near zero by a Gaussian penalty of the size of a detector's errors.
+Cars are mirror-symmetric about their centre plane, so each point's mirror image in the corrected
+canonical frame is a surface sample too: a car seen from one side gets its hidden side from its
+own points, not from the prior alone. How well the result explains the points is its residual:
+the mean distance of the car's points to the completed surface, in metres (the pipeline keeps
+the scene's own geometry above a stated threshold instead of pasting a car that does not fit).
 """
 
 from __future__ import annotations
@@ -32,6 +41,13 @@ class FitSettings:
     free_weight: float = 1.0
     grid_resolution: int = 64
     seed: int = 0
+    refine_pose: bool = True  # optimise a PoseCorrection of the box jointly with z
+    pose_learning_rate: float = 3e-3  # Adam's step for yaw (rad), shift and log-scale (unit cube)
+    pose_weight: float = 1e-3  # weight of the pose penalty, in units of the mean |SDF| data term
+    yaw_sigma_rad: float = 0.17  # ~10 degrees: how far the penalty lets each correction go ...
+    shift_sigma_m: float = 0.3
+    scale_sigma: float = 0.1
+    mirror: bool = True  # cars are left-right symmetric: each point's mirror image is surface too
 
 
 @dataclass
@@ -39,8 +55,34 @@ class FitResult:
     mesh: object  # trimesh.Trimesh in world coordinates
     latent: np.ndarray
     loss: float
-    box: CarBox  # the box with the heading that won
+    box: CarBox  # the box with the heading that won, pose correction applied
     flipped: bool
+    residual_m: float = float("nan")  # mean distance of the observed points to ``mesh``
+
+
+@dataclass(frozen=True)
+class PoseCorrection:
+    """A correction of a box in its unit cube: unit point u = scale * R_z(yaw) q + shift, for q
+    in the prior's canonical cube."""
+
+    yaw: float = 0.0
+    shift: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    log_scale: float = 0.0
+
+    def apply(self, box: CarBox) -> CarBox:
+        """The corrected box: ``corrected.from_unit(q) == box.from_unit(scale R q + shift)``."""
+        centre = box.center + box.rotation() @ np.asarray(self.shift) / box.unit_scale
+        return CarBox(centre, box.size * float(np.exp(self.log_scale)), box.yaw + self.yaw)
+
+
+def _canonical(u: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+    """Unit-cube points into the corrected canonical cube; pose = (yaw, sx, sy, sz, log_scale)."""
+    c, s = torch.cos(pose[0]), torch.sin(pose[0])
+    d = u - pose[1:4]
+    # q = R_z(yaw)^T (u - shift) / scale
+    x = c * d[:, 0] + s * d[:, 1]
+    y = -s * d[:, 0] + c * d[:, 1]
+    return torch.stack([x, y, d[:, 2]], dim=1) * torch.exp(-pose[4])
 
 
 def free_space_points(pts: np.ndarray, origins: np.ndarray, cfg: FitSettings,
@@ -80,9 +122,19 @@ def _best_training_code(prior: CarPrior, surf, free, cfg: FitSettings) -> torch.
     return prior.latents[int(torch.argmin(losses))].clone()
 
 
+def _pose_penalty(pose: torch.Tensor, unit_scale: float, cfg: FitSettings) -> torch.Tensor:
+    shift_sigma = cfg.shift_sigma_m * unit_scale
+    return cfg.pose_weight * ((pose[0] / cfg.yaw_sigma_rad) ** 2
+                              + (pose[1:4] ** 2).sum() / shift_sigma**2
+                              + (pose[4] / cfg.scale_sigma) ** 2)
+
+
 def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
-               cfg: FitSettings) -> tuple[np.ndarray, float]:
-    """MAP latent for unit-cube surface points (and free-space points); returns (z, loss)."""
+               cfg: FitSettings, unit_scale: float = 0.2
+               ) -> tuple[np.ndarray, float, PoseCorrection]:
+    """MAP latent (and pose correction, if ``cfg.refine_pose``) for unit-cube surface points and
+    free-space points; returns (z, loss, correction). ``unit_scale`` (unit-cube units per metre)
+    converts the shift penalty's metres."""
     surf_t = torch.as_tensor(surf, dtype=torch.float32)
     free_t = None if free is None else torch.as_tensor(free, dtype=torch.float32)
     # The decoder stays fixed: no gradients for its weights, and the caller's flags come back.
@@ -90,20 +142,46 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
     flags = [p.requires_grad for p in params]
     for p in params:
         p.requires_grad_(False)
+    pose = torch.nn.Parameter(torch.zeros(5), requires_grad=cfg.refine_pose)
+
+    def objective(z: torch.Tensor) -> torch.Tensor:
+        s_pts = _canonical(surf_t, pose) if cfg.refine_pose else surf_t
+        if cfg.mirror:  # mirrored in the corrected frame, so the pose finds the symmetry plane
+            s_pts = torch.cat([s_pts, s_pts * torch.tensor([1.0, -1.0, 1.0])])
+        f_pts = None if free_t is None or not cfg.refine_pose else _canonical(free_t, pose)
+        loss = _loss(prior, z, s_pts, f_pts if cfg.refine_pose else free_t, cfg).sum()
+        return loss + _pose_penalty(pose, unit_scale, cfg) if cfg.refine_pose else loss
+
     try:
         z = torch.nn.Parameter(_best_training_code(prior, surf_t, free_t, cfg)[None])
-        opt = torch.optim.Adam([z], lr=cfg.learning_rate)
+        groups = [{"params": [z], "lr": cfg.learning_rate}]
+        if cfg.refine_pose:
+            groups.append({"params": [pose], "lr": cfg.pose_learning_rate})
+        opt = torch.optim.Adam(groups)
         for _ in range(cfg.iterations):
-            loss = _loss(prior, z, surf_t, free_t, cfg).sum()
+            loss = objective(z)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
         with torch.no_grad():
-            final = float(_loss(prior, z, surf_t, free_t, cfg).sum())
+            final = float(objective(z))
     finally:
         for p, flag in zip(params, flags, strict=True):
             p.requires_grad_(flag)
-    return z.detach()[0].numpy(), final
+    v = pose.detach().numpy().astype(float)
+    correction = PoseCorrection(float(v[0]), (float(v[1]), float(v[2]), float(v[3])), float(v[4]))
+    return z.detach()[0].numpy(), final, correction
+
+
+def surface_residual_m(mesh, pts: np.ndarray) -> float:
+    """Mean distance (metres) of world points to a world mesh: how well it explains them."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
+                        o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)))
+    d = scene.compute_distance(o3d.core.Tensor(np.asarray(pts, np.float32))).numpy()
+    return float(np.mean(d))
 
 
 def latent_mesh(prior: CarPrior, z: np.ndarray, resolution: int = 64):
@@ -127,12 +205,12 @@ def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray |
         if free_world is not None:
             free = b.to_unit(free_world)
             free = free[np.all(np.abs(free) < 0.5, axis=1)]
-        z, loss = fit_latent(prior, b.to_unit(pts), free, cfg)
+        z, loss, correction = fit_latent(prior, b.to_unit(pts), free, cfg, b.unit_scale)
         if best is None or loss < best[1]:
-            best = (z, loss, b, flipped)
+            best = (z, loss, correction.apply(b), flipped)
     z, loss, b, flipped = best
     mesh = latent_mesh(prior, z, cfg.grid_resolution)
     if mesh is None:
         return None
     mesh.vertices = b.from_unit(mesh.vertices)
-    return FitResult(mesh, z, loss, b, flipped)
+    return FitResult(mesh, z, loss, b, flipped, surface_residual_m(mesh, pts))

@@ -3,7 +3,9 @@
 Every face carries a class id (SemanticKITTI training id) and an instance id (0 for stuff), so a
 viewer or a metric can tell the car instances apart. Scene triangles are dropped where their
 centroid lies inside a car's box (grown a little, and above the ground so the road under the car
-stays); the completed car mesh takes their place.
+stays); the completed car mesh takes their place. A car given without a mesh (its completion did
+not fit its points) keeps the scene's own faces instead: those of the car class inside its box
+get its instance id, so it is still one instance of the map.
 """
 
 from __future__ import annotations
@@ -50,20 +52,27 @@ def inside_car(centroids: np.ndarray, box: CarBox, margin_m: float = 0.2,
 def merge_cars(vertices: np.ndarray, faces: np.ndarray, face_semantic: np.ndarray,
                cars: list[tuple[int, object, CarBox]], margin_m: float = 0.2,
                ground_clear_m: float = 0.08) -> PanopticMesh:
-    """Scene mesh arrays plus (instance id, completed world trimesh, box) per car."""
+    """Scene mesh arrays plus (instance id, completed world trimesh or None, box) per car."""
     keep = np.ones(len(faces), dtype=bool)
+    scene_instance = np.zeros(len(faces), dtype=np.int64)
     if len(faces):
         centroids = vertices[faces].mean(axis=1)
-        for _, _, box in cars:
-            keep &= ~inside_car(centroids, box, margin_m, ground_clear_m)
+        for iid, mesh, box in cars:
+            inside = inside_car(centroids, box, margin_m, ground_clear_m)
+            if mesh is None:
+                scene_instance[inside & (face_semantic == CAR_TRAIN_ID)] = int(iid)
+            else:
+                keep &= ~inside
     # Vertices of the dropped faces go too: the PLY would otherwise keep them, class 0, inside
     # the completed cars.
     used = np.zeros(len(vertices), dtype=bool)
     used[faces[keep].reshape(-1)] = True
     vs, fs = [vertices[used]], [(np.cumsum(used) - 1)[faces[keep]]]
-    sem, inst = [face_semantic[keep]], [np.zeros(int(keep.sum()), dtype=np.int64)]
+    sem, inst = [face_semantic[keep]], [scene_instance[keep]]
     offset = int(used.sum())
     for iid, mesh, _ in cars:
+        if mesh is None:
+            continue
         vs.append(np.asarray(mesh.vertices, dtype=np.float64))
         fs.append(np.asarray(mesh.faces, dtype=np.int64) + offset)
         sem.append(np.full(len(mesh.faces), CAR_TRAIN_ID))

@@ -2,8 +2,13 @@
 
 Writes ``RUN/instances/<id>.ply`` (completed car, world frame), ``RUN/instances/observed/<id>.npz``
 (the car's points and sensor origins, for evaluation and baselines), ``RUN/instances/
-instances.json`` (box, points, fit loss, heading flip per car; skipped cars) and
-``RUN/mesh/panoptic.ply``.
+instances.json`` (box, points, fit loss, residual, heading flip and completion per car; skipped
+cars) and ``RUN/mesh/panoptic.ply``.
+
+A completion whose residual (mean distance of the car's points to it) exceeds
+``instance.max_fit_residual_m`` is not pasted: the prior does not explain that car, so the
+panoptic map keeps the scene's own faces in its box, tagged with its instance id, and the table
+marks it ``"completion": "scene"`` (``"prior"`` where the completed mesh replaced them).
 """
 
 from __future__ import annotations
@@ -46,7 +51,8 @@ def resolve_prior(path: str | Path) -> Path:
 def fit_settings(cfg: InstanceConfig) -> FitSettings:
     return FitSettings(iterations=cfg.fit_iterations, learning_rate=cfg.fit_learning_rate,
                        max_points=cfg.fit_max_points, free_space=cfg.free_space,
-                       free_weight=cfg.free_space_weight, grid_resolution=cfg.grid_resolution)
+                       free_weight=cfg.free_space_weight, grid_resolution=cfg.grid_resolution,
+                       refine_pose=cfg.fit_pose, mirror=cfg.fit_mirror)
 
 
 def box_limits(cfg: InstanceConfig) -> BoxLimits:
@@ -65,7 +71,10 @@ def _scene_arrays(run_dir: Path):
 
 def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_dir: Path,
                   progress: bool = True) -> tuple[list[dict], list[tuple], list[int]]:
-    """Fit every car; write its mesh and points; return (records, merge items, failed ids)."""
+    """Fit every car; write its mesh and points; return (records, merge items, failed ids).
+
+    A merge item is (instance id, completed mesh or None, box): None where the residual is over
+    the threshold and the scene's own geometry stays."""
     from tqdm import tqdm
 
     settings = fit_settings(cfg)
@@ -80,9 +89,14 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
             failed.append(car.instance_id)
             continue
         result.mesh.export(out_dir / f"{car.instance_id}.ply")
-        items.append((car.instance_id, result.mesh, result.box))
+        fits = result.residual_m <= cfg.max_fit_residual_m
+        # A car the prior does not explain keeps its observed box, not the fit's corrected one.
+        items.append((car.instance_id, result.mesh, result.box) if fits
+                     else (car.instance_id, None, car.box))
         records.append({"instance_id": car.instance_id, "num_points": int(len(car.points)),
                         **result.box.to_json(), "fit_loss": result.loss,
+                        "residual_m": result.residual_m,
+                        "completion": "prior" if fits else "scene",
                         "flipped": result.flipped, "mesh": f"{car.instance_id}.ply"})
     return records, items, failed
 
@@ -113,7 +127,8 @@ def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: i
     pan = merge_cars(*scene, items, margin_m=cfg.box_margin_m)
     summary.panoptic_path = run_dir / "mesh" / "panoptic.ply"
     write_panoptic_ply(summary.panoptic_path, pan)
-    doc = {"prior": str(prior_path), "cars": records,
+    doc = {"prior": str(prior_path), "max_fit_residual_m": cfg.max_fit_residual_m,
+           "cars": records,
            "skipped_sparse": {str(k): v for k, v in summary.skipped_sparse.items()},
            "failed": failed, "min_points": cfg.min_points}
     atomic_write_text(out_dir / "instances.json", json.dumps(doc, indent=1) + "\n")

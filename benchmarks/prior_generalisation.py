@@ -1,0 +1,215 @@
+"""How the car prior completes cars it was never built from: held-out types, a primitive family,
+and detection errors.
+
+    B=benchmarks/prior_generalisation.py
+    nice -n 10 .venv/bin/python $B cache --per-type 40 --samples 16000
+    nice -n 10 .venv/bin/python $B train --hold-out pickup --out /tmp/loto/pickup.pt --epochs 60
+    nice -n 10 .venv/bin/python $B eval --prior /tmp/loto/pickup.pt --types pickup --cars 3
+    nice -n 10 .venv/bin/python $B eval --prior priors/car.pt --types primitive --cars 8
+    nice -n 10 .venv/bin/python $B robustness --prior priors/car.pt --cars 4
+
+Cars are seen as :mod:`panomap.instance.views` simulates (an HDL-64 driving past one side, 5
+scans over 16 m, 5 m away), boxed from their points as ``panomap instances`` boxes them
+(:func:`panomap.instance.extract.fit_box`), completed with :func:`panomap.instance.fit.fit_car`
+and scored against the whole true mesh, hidden sides and underside included
+(:func:`panomap.instance.evaluate.score_completion`: CD-L1 and F@0.1 m, 20k points a side).
+Evaluation cars use seeds from HELDOUT_SEED_BASE + 500,000, which no prior trains on. The
+robustness run starts from the true box and adds one detection error at a time. torch uses one
+thread; every figure in BENCHMARKS.md names the command that made it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from panomap.instance.evaluate import EvalSettings, score_completion
+from panomap.instance.extract import fit_box
+from panomap.instance.fit import FitSettings, fit_car
+from panomap.instance.prior import CarPrior
+from panomap.instance.views import ViewSettings, drive_by, perturb_box
+from panomap.sim.cars import CAR_TYPES, HELDOUT_SEED_BASE, make_car, make_primitive_car
+
+EVAL_SEED_BASE = HELDOUT_SEED_BASE + 500_000
+TRAIN_SEED_STRIDE = 10_000  # type k trains on seeds k * stride + i
+DEFAULT_CACHE = Path.home() / ".cache" / "panomap" / "sdf" / "family7"
+
+
+def eval_car(car_type: str, i: int):
+    seed = EVAL_SEED_BASE + 1000 * (CAR_TYPES.index(car_type) + 1 if car_type in CAR_TYPES
+                                    else 0) + i
+    return make_primitive_car(seed) if car_type == "primitive" else make_car(seed, car_type)
+
+
+def training_set(types: list[str], per_type: int):
+    for k, t in enumerate(CAR_TYPES):
+        if t in types:
+            for i in range(per_type):
+                seed = k * TRAIN_SEED_STRIDE + i
+                yield f"{t}_{seed:06d}", make_car(seed, t).mesh
+
+
+def cmd_cache(args) -> None:
+    from panomap.instance.sdf_samples import build_cache
+
+    build_cache(training_set(list(CAR_TYPES), args.per_type), args.cache, args.samples)
+
+
+def cmd_train(args) -> None:
+    from panomap.instance.prior import PriorArch
+    from panomap.instance.sdf_samples import build_cache, load_cache
+    from panomap.instance.train_prior import PriorTraining, train_prior
+
+    types = [t for t in CAR_TYPES if t not in args.hold_out]
+    paths = build_cache(training_set(types, args.per_type), args.cache, args.samples)
+    cfg = PriorTraining(epochs=args.epochs, shapes_per_batch=8, points_per_shape=1024,
+                        decoder_lr=args.decoder_lr, latent_lr=args.latent_lr,
+                        time_limit_s=60.0 * args.time_limit_min, seed=args.seed,
+                        arch=PriorArch(latent_dim=64, hidden_dim=args.hidden_dim, num_layers=6))
+    t0 = time.process_time()
+    prior = train_prior(load_cache(paths), [p.stem for p in paths], args.out, cfg,
+                        resume=args.resume)
+    print(json.dumps({"out": str(args.out), "shapes": len(paths), "held_out": args.hold_out,
+                      "epochs": prior.info["epochs_done"],
+                      "final_loss": prior.info["loss_history"][-1],
+                      "cpu_s": round(time.process_time() - t0, 1)}))
+
+
+def complete(prior, car, view_cfg: ViewSettings, fit_cfg: FitSettings, box_error=None,
+             seed: int = 0) -> dict:
+    """One car seen, boxed (from its points, or its true box with ``box_error``), completed and
+    scored; with the fit's residual."""
+    yaw = float(np.random.default_rng(seed).uniform(-np.pi, np.pi))
+    view = drive_by(car.mesh, view_cfg, yaw=yaw, xy=(10.0, -4.0))
+    if box_error is None:
+        box = fit_box(view.points, view.origins, ground_z=0.0)
+    else:
+        box = perturb_box(view.box, *box_error, seed=seed)
+    result = fit_car(prior, box, view.points, view.origins, fit_cfg)
+    truth = car.mesh.copy().apply_transform(_placement(yaw))
+    score = score_completion(None if result is None else result.mesh, truth, EvalSettings())
+    return {"type": car.car_type, "seed": car.seed, "points": len(view.points),
+            "cd_l1_m": None if score is None else score["chamfer_l1_m"],
+            "f_0.1": None if score is None else score["f_0.1"],
+            "residual_m": None if result is None else result.residual_m}
+
+
+def _placement(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0, 10.0], [s, c, 0, -4.0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def _fit_cfg(args) -> FitSettings:
+    return FitSettings(iterations=args.iterations, max_points=args.max_points,
+                       grid_resolution=48, refine_pose=not args.no_pose,
+                       mirror=not args.no_mirror)
+
+
+def _mean(rows: list[dict]) -> dict:
+    ok = [r for r in rows if r["cd_l1_m"] is not None]
+    return {"cars": len(rows), "failed": len(rows) - len(ok),
+            "cd_l1_m": float(np.mean([r["cd_l1_m"] for r in ok])) if ok else None,
+            "f_0.1": float(np.mean([r["f_0.1"] for r in ok])) if ok else None}
+
+
+def cmd_eval(args) -> None:
+    prior = CarPrior.load(args.prior)
+    rows = []
+    for t in args.types:
+        for i in range(args.cars):
+            rows.append(complete(prior, eval_car(t, i), ViewSettings(seed=i), _fit_cfg(args),
+                                 seed=i))
+            print(json.dumps(rows[-1]), flush=True)
+    by_type = {t: _mean([r for r in rows if r["type"] == t]) for t in args.types}
+    out = {"prior": str(args.prior), "pose": not args.no_pose, "mirror": not args.no_mirror,
+           "by_type": by_type,
+           "mean": _mean(rows), "cars": rows}
+    print(json.dumps({"by_type": by_type, "mean": out["mean"]}, indent=1))
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+
+
+# One detection error at a time, growing, as (yaw rad, centre shift m, size fraction); the yaw
+# error alternates in sign over the cars. Then one-side views: a shorter drive-by, down to a
+# single scan abeam (one side only), with the true box.
+ERRORS = {
+    "yaw_deg": [(np.radians(d), 0.0, 0.0) for d in (5.0, 10.0)],
+    "centre_m": [(0.0, m, 0.0) for m in (0.15, 0.3)],
+    "size_pct": [(0.0, 0.0, f) for f in (-0.10, -0.05, 0.05, 0.10)],
+}
+TRACKS_M = (6.0, 0.0)
+
+
+def cmd_robustness(args) -> None:
+    prior = CarPrior.load(args.prior)
+    cars = [eval_car(args.types[i % len(args.types)], 100 + i) for i in range(args.cars)]
+
+    def run(err, track: float = 16.0) -> dict:
+        rows = []
+        for i, c in enumerate(cars):
+            e = (err[0] * (-1) ** i, err[1], err[2])
+            view = ViewSettings(seed=i, track_m=track, num_scans=5 if track else 1)
+            rows.append(complete(prior, c, view, _fit_cfg(args), e, seed=i))
+        return _mean(rows)
+
+    curves = {"none": [{"level": 0.0, **run((0.0, 0.0, 0.0))}]}
+    print("none", curves["none"][-1], flush=True)
+    for axis, levels in ERRORS.items():
+        for err in levels:
+            level = {"yaw_deg": np.degrees(err[0]), "centre_m": err[1], "size_pct": 100 * err[2]}
+            curves.setdefault(axis, []).append({"level": round(float(level[axis]), 3),
+                                                **run(err)})
+            print(axis, curves[axis][-1], flush=True)
+    for track in TRACKS_M:
+        curves.setdefault("track_m", []).append({"level": track, **run((0.0, 0.0, 0.0), track)})
+        print("track_m", curves["track_m"][-1], flush=True)
+    out = {"prior": str(args.prior), "pose": not args.no_pose, "mirror": not args.no_mirror,
+           "types": args.types, "curves": curves}
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("cache")
+    t = sub.add_parser("train")
+    t.add_argument("--hold-out", nargs="*", default=[], choices=CAR_TYPES)
+    t.add_argument("--out", type=Path, required=True)
+    t.add_argument("--epochs", type=int, default=60)
+    t.add_argument("--time-limit-min", type=float, default=4.0)
+    t.add_argument("--hidden-dim", type=int, default=128)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--decoder-lr", type=float, default=1e-3)
+    t.add_argument("--latent-lr", type=float, default=2e-3)
+    t.add_argument("--resume", action="store_true")
+    for p in (c, t):
+        p.add_argument("--per-type", type=int, default=40)
+        p.add_argument("--samples", type=int, default=16_000)
+        p.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    e = sub.add_parser("eval")
+    e.add_argument("--types", nargs="+", default=list(CAR_TYPES),
+                   choices=[*CAR_TYPES, "primitive"])
+    r = sub.add_parser("robustness")
+    r.add_argument("--types", nargs="+", default=list(CAR_TYPES), choices=CAR_TYPES)
+    for p in (e, r):
+        p.add_argument("--prior", type=Path, required=True)
+        p.add_argument("--cars", type=int, default=3)
+        p.add_argument("--iterations", type=int, default=60)
+        p.add_argument("--max-points", type=int, default=1000)
+        p.add_argument("--no-pose", action="store_true", help="Fit z only (the old fit).")
+        p.add_argument("--no-mirror", action="store_true", help="No mirrored points.")
+        p.add_argument("--json", type=Path)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    {"cache": cmd_cache, "train": cmd_train, "eval": cmd_eval,
+     "robustness": cmd_robustness}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()
