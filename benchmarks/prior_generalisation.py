@@ -134,15 +134,13 @@ def cmd_eval(args) -> None:
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
 
 
-# One detection error at a time, growing, as (yaw rad, centre shift m, size fraction); the yaw
-# error alternates in sign over the cars. Then one-side views: a shorter drive-by, down to a
-# single scan abeam (one side only), with the true box.
-ERRORS = {
-    "yaw_deg": [(np.radians(d), 0.0, 0.0) for d in (5.0, 10.0)],
-    "centre_m": [(0.0, m, 0.0) for m in (0.15, 0.3)],
-    "size_pct": [(0.0, 0.0, f) for f in (-0.10, -0.05, 0.05, 0.10)],
-}
-TRACKS_M = (6.0, 0.0)
+# One detection error at a time, growing (the levels are options): yaw (its sign alternates over
+# the cars), the box centre moved in a random horizontal direction, the size scaled; then
+# one-side views with the true box: a shorter drive-by, down to one scan abeam (track 0 m).
+def _errors(args) -> dict[str, list[tuple[float, float, float]]]:
+    return {"yaw_deg": [(np.radians(d), 0.0, 0.0) for d in args.yaw_deg],
+            "centre_m": [(0.0, m, 0.0) for m in args.centre_m],
+            "size_pct": [(0.0, 0.0, f / 100.0) for f in args.size_pct]}
 
 
 def cmd_robustness(args) -> None:
@@ -159,13 +157,13 @@ def cmd_robustness(args) -> None:
 
     curves = {"none": [{"level": 0.0, **run((0.0, 0.0, 0.0))}]}
     print("none", curves["none"][-1], flush=True)
-    for axis, levels in ERRORS.items():
+    for axis, levels in _errors(args).items():
         for err in levels:
             level = {"yaw_deg": np.degrees(err[0]), "centre_m": err[1], "size_pct": 100 * err[2]}
             curves.setdefault(axis, []).append({"level": round(float(level[axis]), 3),
                                                 **run(err)})
             print(axis, curves[axis][-1], flush=True)
-    for track in TRACKS_M:
+    for track in args.tracks_m:
         curves.setdefault("track_m", []).append({"level": track, **run((0.0, 0.0, 0.0), track)})
         print("track_m", curves["track_m"][-1], flush=True)
     out = {"prior": str(args.prior), "pose": not args.no_pose, "mirror": not args.no_mirror,
@@ -197,6 +195,10 @@ def main() -> None:
                    choices=[*CAR_TYPES, "primitive"])
     r = sub.add_parser("robustness")
     r.add_argument("--types", nargs="+", default=list(CAR_TYPES), choices=CAR_TYPES)
+    r.add_argument("--yaw-deg", nargs="*", type=float, default=[5.0, 10.0])
+    r.add_argument("--centre-m", nargs="*", type=float, default=[0.15, 0.3])
+    r.add_argument("--size-pct", nargs="*", type=float, default=[-10.0, -5.0, 5.0, 10.0])
+    r.add_argument("--tracks-m", nargs="*", type=float, default=[6.0, 0.0])
     for p in (e, r):
         p.add_argument("--prior", type=Path, required=True)
         p.add_argument("--cars", type=int, default=3)

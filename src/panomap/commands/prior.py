@@ -17,7 +17,11 @@ prior_app = typer.Typer(help="Train the category prior for instance completion."
 
 def _default_cache(cars: str) -> Path:
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "panomap" / "sdf"
-    return base / ("synthetic" if cars == "synthetic" else Path(cars).resolve().name)
+    if cars == "synthetic":  # the family's version: samples of older shapes are not reused
+        from panomap.sim.cars import FAMILY_VERSION
+
+        return base / f"synthetic-v{FAMILY_VERSION}"
+    return base / Path(cars).resolve().name
 
 
 @prior_app.command("train")

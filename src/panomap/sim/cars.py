@@ -27,6 +27,8 @@ CAR_TYPES = ("sedan", "hatchback", "estate", "suv", "van", "pickup", "truck")
 # The city's parked cars use seeds from here on; the prior trains only on seeds below it, so the
 # cars it is evaluated on are shapes it has never seen.
 HELDOUT_SEED_BASE = 1_000_000
+# Bumped whenever a seed's car changes, so caches of samples of the old shapes are not reused.
+FAMILY_VERSION = 2
 
 # Per type: (low, high) of uniform draws. Lengths in metres; fractions are of the car's length
 # (x positions, measured from the front) or height (z positions). a_base is where the windscreen
