@@ -16,11 +16,12 @@ def test_drive_by_sees_the_near_side_of_the_car_only() -> None:
     assert len(view.points) > 1000 and view.origins.shape == view.points.shape
     local = view.box.to_box(view.points)
     assert np.all(np.abs(local) < view.box.size / 2 + 0.1)  # on the car (2 cm noise)
-    assert np.mean(local[:, 1] < 0) > 0.95  # the sensor track is on the car's right (-y)
+    assert np.mean(local[:, 1] < 0) > 0.8  # the track is on the car's right (-y); ends seen too
     assert np.allclose(view.box.size, car.mesh.extents)
     assert view.box.yaw == pytest.approx(yaw)
     one = drive_by(car.mesh, ViewSettings(track_m=0.0), yaw=yaw, xy=xy)
-    assert np.ptp(one.origins, axis=0).max() == 0.0  # a single scan abeam
+    assert np.ptp(one.origins, axis=0).max() == 0.0  # a single scan abeam: one side only
+    assert np.mean(view.box.to_box(one.points)[:, 1] < 0) > 0.97
 
 
 def test_perturb_box_moves_turns_and_scales_by_the_given_amounts() -> None:

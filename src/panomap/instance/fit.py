@@ -44,7 +44,8 @@ class FitSettings:
     refine_pose: bool = True  # optimise a PoseCorrection of the box jointly with z
     pose_learning_rate: float = 3e-3  # Adam's step for yaw (rad), shift and log-scale (unit cube)
     pose_weight: float = 1e-3  # weight of the pose penalty, in units of the mean |SDF| data term
-    yaw_sigma_rad: float = 0.17  # ~10 degrees: how far the penalty lets each correction go ...
+    # The penalty's standard deviations: a detector's typical yaw (~10 deg), centre and size error.
+    yaw_sigma_rad: float = 0.17
     shift_sigma_m: float = 0.3
     scale_sigma: float = 0.1
     mirror: bool = True  # cars are left-right symmetric: each point's mirror image is surface too
@@ -148,9 +149,13 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
         s_pts = _canonical(surf_t, pose) if cfg.refine_pose else surf_t
         if cfg.mirror:  # mirrored in the corrected frame, so the pose finds the symmetry plane
             s_pts = torch.cat([s_pts, s_pts * torch.tensor([1.0, -1.0, 1.0])])
-        f_pts = None if free_t is None or not cfg.refine_pose else _canonical(free_t, pose)
-        loss = _loss(prior, z, s_pts, f_pts if cfg.refine_pose else free_t, cfg).sum()
-        return loss + _pose_penalty(pose, unit_scale, cfg) if cfg.refine_pose else loss
+        f_pts = free_t
+        if free_t is not None and cfg.refine_pose:
+            f_pts = _canonical(free_t, pose)
+        loss = _loss(prior, z, s_pts, f_pts, cfg).sum()
+        if cfg.refine_pose:
+            loss = loss + _pose_penalty(pose, unit_scale, cfg)
+        return loss
 
     try:
         z = torch.nn.Parameter(_best_training_code(prior, surf_t, free_t, cfg)[None])
