@@ -32,8 +32,11 @@ def _scene_mesh_from_ground_truth(gt_dir, out_path) -> tuple[int, int]:
 def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
     # The run records its data and config, so `instances RUN` needs nothing else, and it runs
     # with the run's train.num_threads, not torch's default.
+    # Five Adam steps make rough cars: the residual threshold is raised so that every car is
+    # pasted and replaces its scene faces (the threshold's fallback has its own test below).
     fast = {"instance": {"fit_iterations": 5, "fit_max_points": 300, "grid_resolution": 32,
-                         "min_points": 100}, "train": {"num_threads": 1}}
+                         "min_points": 100, "max_fit_residual_m": 10.0},
+            "train": {"num_threads": 1}}
     run = Run.create(tmp_path / "run", config_from_dict(fast), data=tiny_city).root
     num_scene, num_car = _scene_mesh_from_ground_truth(tiny_city / "ground_truth",
                                                     run / "mesh" / "scene.ply")
@@ -51,6 +54,7 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
     assert set(ids) <= set(truth)
     for c in done["cars"]:
         assert c["num_points"] >= 100
+        assert c["completion"] == "prior" and c["residual_m"] > 0.0
         assert (run / "instances" / c["mesh"]).is_file()
         # The box found from the labels is where the true car is.
         true_centre = truth[c["instance_id"]]["center_m"]
