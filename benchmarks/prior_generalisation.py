@@ -107,7 +107,7 @@ def _placement(yaw: float) -> np.ndarray:
 def _fit_cfg(args) -> FitSettings:
     return FitSettings(iterations=args.iterations, max_points=args.max_points,
                        grid_resolution=48, refine_pose=not args.no_pose,
-                       mirror=not args.no_mirror)
+                       mirror=not args.no_mirror, pose_learning_rate=args.pose_lr)
 
 
 def _mean(rows: list[dict]) -> dict:
@@ -206,6 +206,7 @@ def main() -> None:
         p.add_argument("--max-points", type=int, default=1000)
         p.add_argument("--no-pose", action="store_true", help="Fit z only (the old fit).")
         p.add_argument("--no-mirror", action="store_true", help="No mirrored points.")
+        p.add_argument("--pose-lr", type=float, default=FitSettings.pose_learning_rate)
         p.add_argument("--json", type=Path)
     args = ap.parse_args()
     torch.set_num_threads(1)
