@@ -90,9 +90,9 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
             continue
         result.mesh.export(out_dir / f"{car.instance_id}.ply")
         fits = result.residual_m <= cfg.max_fit_residual_m
-        # A car the prior does not explain keeps its observed box, not the fit's corrected one.
-        items.append((car.instance_id, result.mesh, result.box) if fits
-                     else (car.instance_id, None, car.box))
+        # The scene faces that go (or stay, tagged) are those in the observed box: where the
+        # car's points are. The fit's corrected box only places the completion.
+        items.append((car.instance_id, result.mesh if fits else None, car.box))
         records.append({"instance_id": car.instance_id, "num_points": int(len(car.points)),
                         **result.box.to_json(), "fit_loss": result.loss,
                         "residual_m": result.residual_m,
