@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 UV_VERSION := 0.13.15
 UV := $(BIN)/uv
 # The tests read bags, MCAP and sensor captures and run KISS-ICP, so they need these extras too.
-EXTRAS ?= --extra dev --extra ros --extra odometry --extra sensors
+EXTRAS ?= --extra dev --extra ros --extra odometry --extra sensors --extra ray
 
 .PHONY: demo test lint setup lock lock-check clean browser viewer-js
 

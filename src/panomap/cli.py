@@ -14,6 +14,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from panomap import __version__
 from panomap.commands import (
@@ -97,7 +98,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         command()(args=argv, standalone_mode=True)
     except PanomapError as err:
-        Console(stderr=True).print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        # escape: a message is plain text, and "[ray]" in "panomap[ray]" is not rich markup.
+        Console(stderr=True).print(f"[bold red]error:[/] {escape(str(err))}", highlight=False,
+                                   soft_wrap=True)
         sys.exit(2)
 
 

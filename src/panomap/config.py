@@ -267,6 +267,30 @@ class PriorConfig(Section):
     seed: int = 0
 
 
+class TilesConfig(Section):
+    """Spatial tiles of one map (see panomap.tiles); ``size_m: null`` is one untiled model."""
+
+    size_m: float | None = Field(None, gt=0.0, description="Side of a square xy tile; None = off.")
+    overlap_m: float = Field(
+        10.0, ge=0.0, description="Each tile trains on points up to this far beyond its core."
+    )
+    origin_m: tuple[float, float] = Field(
+        (0.0, 0.0), description="A tile corner; the grid is anchored in the world, not the drive."
+    )
+    min_points: int = Field(
+        200, ge=1, description="A keyframe trains a tile when this many of its points fall in it."
+    )
+    z_margin_m: float = Field(2.0, ge=0.0, description="Tile box = surveyed z range +- this.")
+    max_retries: int = Field(3, ge=0, description="Ray retries of a tile whose worker died.")
+
+    @model_validator(mode="after")
+    def _overlap_fits(self) -> TilesConfig:
+        if self.size_m is not None and self.overlap_m > self.size_m / 2:
+            raise ValueError(f"overlap_m ({self.overlap_m:g}) must be at most half of size_m "
+                             f"({self.size_m:g})")
+        return self
+
+
 DEFAULT_PRESET = "cpu"
 
 
@@ -297,6 +321,7 @@ class Config(Section):
     prior: PriorConfig = _preset_default("prior", PriorConfig)
     sim: SimConfig = _preset_default("sim", SimConfig)
     odometry: OdometryConfig = _preset_default("odometry", OdometryConfig)
+    tiles: TilesConfig = _preset_default("tiles", TilesConfig)
 
 
 def _section_fields(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:

@@ -58,6 +58,8 @@ class Run:
         self.instances_dir = self.root / "instances"
         self.demo_json = self.root / "demo.json"
         self.sim_data = self.root / "data"  # where `panomap demo` simulates its city
+        self.tiles_index = self.root / "tiles.json"  # a tiled map (panomap.tiles) instead
+        self.tiles_dir = self.root / "tiles"  # of scene_model.pt: one folder per tile
 
     def __repr__(self) -> str:
         return f"Run({str(self.root)!r})"
@@ -106,16 +108,17 @@ class Run:
     def holds_results(self) -> bool:
         return self.root.is_dir() and any(
             p.exists() for p in (self.scene_model, self.checkpoint, self.mesh_path, self.metrics,
-                                 self.instances_dir))
+                                 self.instances_dir, self.tiles_index))
 
     def clear(self) -> None:
         """Remove what a previous run left (its model, meshes, metrics, instances, baselines)."""
         import shutil
 
         for p in (self.checkpoint, self.scene_model, self.map_summary, self.metrics,
-                  self.demo_json, self.run_json, self.loss_json, self.loss_png):
+                  self.demo_json, self.run_json, self.loss_json, self.loss_png,
+                  self.tiles_index):
             p.unlink(missing_ok=True)
-        for d in (self.root / "mesh", self.instances_dir, self.root / "tsdf"):
+        for d in (self.root / "mesh", self.instances_dir, self.root / "tsdf", self.tiles_dir):
             shutil.rmtree(d, ignore_errors=True)
         for png in self.root.glob("render_*.png"):
             png.unlink()
@@ -188,7 +191,7 @@ class Run:
 
     # --- stages ---------------------------------------------------------------------------------
     def require_model(self) -> None:
-        if not self.scene_model.is_file():
+        if not self.scene_model.is_file() and not self.tiles_index.is_file():
             raise DataError(f"{self.root}: has no {self.scene_model.name}; train it first with "
                             "`panomap map`.")
 
@@ -215,6 +218,25 @@ class Run:
         summary["device"] = str(dev)
         self.write_json(self.map_summary, summary)
         return summary
+
+    def train_tiles(self, data: str | Path | None = None, sequence: str = "00",
+                    dataloader: str | None = None, device: str | None = None,
+                    resume: bool = False, workers: int | None = None,
+                    ray_address: str | None = None, storage: str | Path | None = None,
+                    progress: bool = True, **kwargs) -> dict:
+        """Train a tiled map (``tiles.size_m`` of the config), in this process or as ``workers``
+        Ray tasks; writes tiles.json, one folder per tile and map_summary.json. ``resume``
+        continues the run's own tile index and maps keyframes that arrived since."""
+        from panomap.device import pick_device
+        from panomap.tiles.runner import map_tiled
+
+        cfg = self.config
+        data = data if data is not None else self.data_path
+        dev = str(pick_device(device or cfg.train.device))
+        return map_tiled(cfg, Path(data), self.root, dev, sequence, dataloader, resume=resume,
+                         workers=workers, ray_address=ray_address,
+                         storage=Path(storage) if storage is not None else None,
+                         progress=progress, **kwargs)
 
     def mesh(self, mesh_cfg=None, device: str | None = None, progress: bool = True):
         """Write RUN/mesh/scene.ply; returns the :class:`panomap.mesh.scene_mesh.SceneMesh`."""

@@ -48,24 +48,61 @@ def map_command(
     ] = 5,
     port: Annotated[int, typer.Option("--port", help="The view's port; 0 = any free.")] = 8080,
     host: Annotated[str, typer.Option("--host", help="The view's bind address.")] = "127.0.0.1",
+    tiles: Annotated[
+        float | None, typer.Option("--tiles", help="Split the drive into xy tiles of SIZE_M, "
+                                   "one model each.")
+    ] = None,
+    overlap_m: Annotated[
+        float | None, typer.Option("--overlap-m", help="Tiles train this far past their border "
+                                   "(default 10).")
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", min=1, help="Train tiles as Ray tasks, N at a "
+                                 "time (needs panomap[ray]).")
+    ] = None,
+    ray_address: Annotated[
+        str | None, typer.Option("--ray-address", help="Join this Ray cluster (with --workers).")
+    ] = None,
+    storage: Annotated[
+        Path | None, typer.Option("--storage", help="Tile folders go here (default RUN/tiles).")
+    ] = None,
 ) -> None:
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
     The run folder gets config.yaml, run.json (the data path), checkpoint.pt (resumable with
     --resume) and scene_model.pt (for panomap.scene.SceneMap.load). Without --config the cpu
-    preset is used (`panomap config dump` shows it).
+    preset is used (`panomap config dump` shows it). With --tiles it gets tiles.json and one
+    model per tile instead; --resume on a tiled run also maps the scans that arrived since
+    (a larger --max-scans, or more scans in the data).
     """
+    from panomap.commands.tiling import check_tile_options, tiled_config
     from panomap.errors import ConfigError
     from panomap.io import open_dataset
     from panomap.run import Run
 
     if resume and out is None:
         raise ConfigError("--resume continues the run in --out; name it with --out RUN.")
-    if resume and (config is not None or sets or max_scans is not None or overwrite):
+    # A tiled run killed before its first index write has only its config to say so.
+    tiled_resume = resume and (Run(out).tiles_index.is_file() or (
+        Run(out).config_path.is_file() and Run(out).config.tiles.size_m is not None))
+    if resume and (config is not None or sets or overwrite or tiles is not None
+                   or overlap_m is not None or storage is not None
+                   or (max_scans is not None and not tiled_resume)):
         raise ConfigError("--resume continues a run with its own config.yaml; drop --config, "
-                          "--set, --max-scans and --overwrite.")
-    cfg = None if resume else options.resolve(config, sets)  # bad options fail before any work
+                          "--set, --max-scans, --tiles, --overlap-m, --storage and --overwrite.")
+    cfg = None if resume else tiled_config(options.resolve(config, sets), tiles, overlap_m)
     reader = recording.options(topic, base_frame, sensor_frame, odom_topic)
+    tiled = tiled_resume or (cfg is not None and cfg.tiles.size_m is not None)
+    check_tile_options(tiled, workers, ray_address, storage)
+    if tiled:
+        from panomap.commands.tiling import map_tiles
+
+        if odometry is not None or any(v is not None for v in reader.values()):
+            raise ConfigError("--tiles maps posed SemanticKITTI or folder data (every tile reads "
+                              "its own scans); drop --odometry and the recording options.")
+        map_tiles(data, sequence, dataloader, cfg, out, resume, overwrite, max_scans, device,
+                  workers, ray_address, storage, quiet)
+        return
     if odometry is None:
         dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
     if cfg is None:

@@ -16,9 +16,12 @@ UNLABELLED = "none: the map was built from unlabelled scans, so only its geometr
 
 
 def panomap_memory(scene, model_file: Path) -> dict:
-    """The query map and the mapping state (see panomap.scene.memory), and the file's size."""
+    """The query map and the mapping state (see panomap.scene.memory), and the file's size;
+    a tiled map (panomap.tiles) sums its tiles and their files itself."""
     from panomap.scene.memory import map_memory
 
+    if hasattr(scene, "memory"):
+        return scene.memory()
     out = map_memory(scene, scene.stats)
     out["scene_model_file_bytes"] = Path(model_file).stat().st_size
     return out
