@@ -24,9 +24,9 @@ def _scene_mesh_from_ground_truth(gt_dir, out_path) -> tuple[int, int]:
     verts = np.stack([v["x"], v["y"], v["z"]], axis=1)
     faces = np.vstack(f["vertex_indices"])
     vsem = np.zeros(len(verts), dtype=np.int64)
-    vsem[faces.reshape(-1)] = np.repeat(to_train_ids(f["semantic"]), 3)
+    vsem[faces.reshape(-1)] = np.repeat(to_train_ids(f["semantic_raw"]), 3)
     write_semantic_ply(out_path, verts, faces, train_colors(vsem), vsem)
-    return len(faces), int(np.sum(f["semantic"] == 10))
+    return len(faces), int(np.sum(f["semantic_raw"] == 10))
 
 
 def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:

@@ -58,3 +58,22 @@ def test_unreadable_ply_is_a_data_error_naming_the_file(tmp_path):
                         "property float y\nproperty float z\nend_header\n0 0 0\n")
     with pytest.raises(DataError, match="no 'face' element"):
         read_semantic_ply(no_faces)
+
+
+def test_the_class_property_names_its_id_space(tmp_path, tiny_city):
+    from plyfile import PlyData
+
+    from panomap.instance.panoptic import PanopticMesh, read_panoptic_ply, write_panoptic_ply
+
+    tri = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    write_semantic_ply(tmp_path / "s.ply", tri, [[0, 1, 2]], train_colors(np.full(3, 9)),
+                       np.full(3, 9))
+    assert "semantic_train" in PlyData.read(str(tmp_path / "s.ply"))["vertex"].data.dtype.names
+    pan = PanopticMesh(tri, np.array([[0, 1, 2]]), np.array([1]), np.array([7]))
+    write_panoptic_ply(tmp_path / "p.ply", pan)
+    back = read_panoptic_ply(tmp_path / "p.ply")
+    assert back.face_semantic.tolist() == [1] and back.face_instance.tolist() == [7]
+    assert len(o3d.io.read_triangle_mesh(str(tmp_path / "p.ply")).triangles) == 1
+    gt = tiny_city / "ground_truth"
+    assert "semantic_raw" in PlyData.read(str(gt / "points.ply"))["vertex"].data.dtype.names
+    assert "semantic_raw" in PlyData.read(str(gt / "mesh.ply"))["face"].data.dtype.names

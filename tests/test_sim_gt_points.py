@@ -19,7 +19,7 @@ def _batches(n: int = 12, size: int = 5000):
 
 def _read(path: Path) -> np.ndarray:
     v = PlyData.read(str(path))["vertex"]
-    rows = np.stack([v["x"], v["y"], v["z"], v["semantic"]], 1)
+    rows = np.stack([v["x"], v["y"], v["z"], v["semantic_raw"]], 1)
     return rows[np.lexsort(rows.T[::-1])]
 
 

@@ -57,9 +57,9 @@ def test_every_raw_label_is_known_and_the_histogram_is_rich(tiny_city: Path):
     assert len(classes) >= 12
     assert {252, 254, 10, 40, 48, 50, 60, 70, 71, 80, 81} <= classes
     mesh = PlyData.read(str(tiny_city / "ground_truth" / "mesh.ply"))
-    assert unknown_raw_ids(np.asarray(mesh["face"]["semantic"])).size == 0
+    assert unknown_raw_ids(np.asarray(mesh["face"]["semantic_raw"])).size == 0
     pts = PlyData.read(str(tiny_city / "ground_truth" / "points.ply"))["vertex"]
-    gt_sem = np.asarray(pts["semantic"])
+    gt_sem = np.asarray(pts["semantic_raw"])
     assert unknown_raw_ids(gt_sem).size == 0
     assert not is_moving(gt_sem).any()  # the ground truth holds static geometry only
     assert len(gt_sem) > 50_000
@@ -91,7 +91,7 @@ def test_instance_ids_match_instances_json(tiny_city: Path):
                           "mesh"}
         assert (gt / e["mesh"]).is_file()
     face = PlyData.read(str(gt / "mesh.ply"))["face"]
-    car_faces = np.asarray(face["semantic"]) == 10
+    car_faces = np.asarray(face["semantic_raw"]) == 10
     assert set(np.unique(np.asarray(face["instance"])[car_faces]).tolist()) == set(ids)
     by_id = {e["instance_id"]: e for e in entries}
     seen = set()

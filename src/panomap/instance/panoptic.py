@@ -18,9 +18,8 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.instance.box import CarBox
 from panomap.instance.extract import CAR_RAW
-from panomap.io.atomic import atomic_write
 from panomap.io.labels import to_train_ids, train_colors
-from panomap.mesh.ply import vertex_records
+from panomap.mesh.ply import SEMANTIC_TRAIN, read_mesh, semantic_of, write_ply
 
 CAR_TRAIN_ID = int(to_train_ids(np.array([CAR_RAW]))[0])
 
@@ -83,40 +82,23 @@ def merge_cars(vertices: np.ndarray, faces: np.ndarray, face_semantic: np.ndarra
 
 
 def write_panoptic_ply(path: Path, mesh: PanopticMesh) -> int:
-    """Binary PLY: vertex x y z + colour + semantic; face vertex_indices + semantic + instance."""
-    from plyfile import PlyData, PlyElement
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """The panoptic mesh: vertex colour + ``semantic_train``; face ``semantic_train`` +
+    ``instance`` (0 = stuff, else the car's instance id). Returns the file size."""
     # A vertex takes the class of (one of) its faces so colour-per-vertex viewers show classes.
     v_sem = np.zeros(len(mesh.vertices), dtype=np.int64)
     v_sem[mesh.faces.reshape(-1)] = np.repeat(mesh.face_semantic, 3)
-    v = vertex_records(mesh.vertices, train_colors(v_sem), v_sem)
-    f = np.empty(len(mesh.faces), dtype=[("vertex_indices", "i4", (3,)), ("semantic", "u1"),
-                                         ("instance", "u4")])
-    f["vertex_indices"] = mesh.faces
-    f["semantic"] = mesh.face_semantic
-    f["instance"] = mesh.face_instance
-    ply = PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")])
-    atomic_write(path, lambda tmp: ply.write(str(tmp)))
-    return path.stat().st_size
+    rgb = train_colors(v_sem)
+    return write_ply(path, mesh.vertices, mesh.faces, vertex={
+        "red": (rgb[:, 0], "u1"), "green": (rgb[:, 1], "u1"), "blue": (rgb[:, 2], "u1"),
+        SEMANTIC_TRAIN: (v_sem, "u1")}, face={
+        SEMANTIC_TRAIN: (mesh.face_semantic, "u1"), "instance": (mesh.face_instance, "u4")})
 
 
 def read_panoptic_ply(path: Path) -> PanopticMesh:
-    from plyfile import PlyData
-
+    """The mesh written by :func:`write_panoptic_ply`."""
     path = Path(path)
-    if not path.is_file():
-        raise DataError(f"{path}: panoptic mesh file does not exist.")
-    try:
-        ply = PlyData.read(str(path))
-        v, f = ply["vertex"].data, ply["face"].data
-    except Exception as err:  # plyfile raises several types for broken or foreign files
-        raise DataError(f"{path}: is not a readable mesh PLY ({err.__class__.__name__}).") from None
-    for key in ("semantic", "instance"):
-        if key not in f.dtype.names:
-            raise DataError(f"{path}: has no per-face '{key}' property.")
-    faces = np.vstack(f["vertex_indices"]).astype(np.int64) if len(f) else np.zeros((0, 3), int)
-    return PanopticMesh(np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64), faces,
-                        np.asarray(f["semantic"], dtype=np.int64),
+    xyz, faces, _, f = read_mesh(path, "panoptic mesh file")
+    if "instance" not in (f.dtype.names or ()):
+        raise DataError(f"{path}: has no per-face 'instance' property.")
+    return PanopticMesh(xyz, faces, semantic_of(f, SEMANTIC_TRAIN, path, "face"),
                         np.asarray(f["instance"], dtype=np.int64))

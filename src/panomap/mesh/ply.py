@@ -1,11 +1,22 @@
-"""A binary PLY with per-vertex colour and class id that Open3D, MeshLab and trimesh open.
+"""panomap's one PLY layer: binary little-endian meshes and point sets that Open3D, MeshLab and
+trimesh open, with named per-vertex and per-face properties.
 
-Vertices carry ``x y z`` (float32), ``red green blue`` (uchar, the SemanticKITTI colour) and
-``semantic`` (uchar, the training id 0..19). Readers that do not know ``semantic`` skip it.
+The class id's property is named by its id space, so a file never leaves a reader guessing:
+
+- ``semantic_train``: a training id 0..19 (0 = unlabelled; see panomap.io.labels), in the scene
+  meshes ``RUN/mesh/scene.ply`` and ``RUN/mesh/panoptic.ply`` (uchar, per vertex; per face too
+  in the panoptic mesh, next to ``instance``);
+- ``semantic_raw``: a raw SemanticKITTI id (10 = car, 40 = road, ...), in the simulator's ground
+  truth ``ground_truth/mesh.ply`` (per face) and ``ground_truth/points.ply`` (per vertex).
+
+Colours are ``red green blue`` (uchar, the SemanticKITTI palette). Files written before the
+properties were named carry a plain ``semantic``; the readers still take it. Open3D's tensor
+reader does not keep custom properties: read them with plyfile (these functions) or trimesh.
 """
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -13,32 +24,93 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.io.atomic import atomic_write
 
-
-def vertex_records(vertices: np.ndarray, colors: np.ndarray, semantic: np.ndarray) -> np.ndarray:
-    """The PLY vertex element: x y z (float32), red green blue and semantic (uchar)."""
-    vdt = [("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"), ("green", "u1"),
-           ("blue", "u1"), ("semantic", "u1")]
-    v = np.empty(len(vertices), dtype=vdt)
-    for i, key in enumerate("xyz"):
-        v[key] = vertices[:, i]
-    for i, key in enumerate(("red", "green", "blue")):
-        v[key] = colors[:, i]
-    v["semantic"] = semantic
-    return v
+SEMANTIC_TRAIN = "semantic_train"
+SEMANTIC_RAW = "semantic_raw"
+LEGACY_SEMANTIC = "semantic"
+# A triangle in the packed binary layout: the list count, then three vertex indices.
+FACE_INDICES = [("n", "u1"), ("v", "<i4", (3,))]
 
 
-def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
-                       colors: np.ndarray, semantic: np.ndarray) -> int:
-    """Write the mesh atomically; returns the file size in bytes."""
-    from plyfile import PlyData, PlyElement
+def _header(elements: list[tuple[str, np.dtype, int]]) -> str:
+    """The PLY header of ``elements`` (name, packed dtype, count); a face element's ``n``/``v``
+    pair is declared as the list property ``vertex_indices``."""
+    lines = ["ply", "format binary_little_endian 1.0"]
+    for name, dtype, count in elements:
+        lines.append(f"element {name} {count}")
+        for field in dtype.names:
+            if field == "n":
+                continue
+            if field == "v":
+                lines.append("property list uchar int vertex_indices")
+            else:
+                lines.append(f"property {_PLY_TYPES[dtype[field].str[1:]]} {field}")
+    lines.append("end_header")
+    return "\n".join(lines) + "\n"
 
+
+_PLY_TYPES = {"f4": "float", "f8": "double", "u1": "uchar", "i1": "char", "u2": "ushort",
+              "i2": "short", "u4": "uint", "i4": "int"}
+
+
+def assemble_ply(path: Path, elements: list[tuple[str, np.dtype, int]], bodies: list[Path]
+                 ) -> Path:
+    """Write a PLY atomically from body files already in the packed layout of ``elements``
+    (name, dtype, count), in order; the bodies are deleted. Streams, so a city's mesh never has
+    to be in memory at once."""
+    header = _header(elements).encode("ascii")
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as out:
+            out.write(header)
+            for body in bodies:
+                with open(body, "rb") as src:
+                    shutil.copyfileobj(src, out, length=1 << 24)
+
+    atomic_write(path, write)
+    for body in bodies:
+        body.unlink()
+    return path
+
+
+def _packed(columns: dict[str, np.ndarray], types: dict[str, str], n: int,
+            head: list | None = None) -> np.ndarray:
+    dtype = np.dtype((head or []) + [(k, "<" + types[k].lstrip("<")) for k in columns])
+    out = np.empty(n, dtype)
+    for k, values in columns.items():
+        out[k] = values
+    return out
+
+
+def write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray | None = None,
+              vertex: dict[str, tuple[np.ndarray, str]] | None = None,
+              face: dict[str, tuple[np.ndarray, str]] | None = None) -> int:
+    """Write ``vertices`` (float32 x y z), optional triangles and extra properties given as
+    ``{name: (values, numpy type such as "u1")}``, atomically; returns the file size."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    v = vertex_records(vertices, colors, semantic)
-    f = np.empty(len(faces), dtype=[("vertex_indices", "i4", (3,))])
-    f["vertex_indices"] = faces
-    data = PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")])
-    atomic_write(path, lambda tmp: data.write(str(tmp)))
+    vertices = np.asarray(vertices)
+    vcols = {"x": vertices[:, 0], "y": vertices[:, 1], "z": vertices[:, 2]}
+    vtypes = dict.fromkeys(vcols, "f4")
+    for name, (values, kind) in (vertex or {}).items():
+        vcols[name], vtypes[name] = values, kind
+    v = _packed(vcols, vtypes, len(vertices))
+    elements, parts = [("vertex", v.dtype, len(v))], [v]
+    if faces is not None:
+        faces = np.asarray(faces).reshape(-1, 3)
+        fcols = {k: values for k, (values, _) in (face or {}).items()}
+        f = _packed(fcols, {k: kind for k, (_, kind) in (face or {}).items()}, len(faces),
+                    FACE_INDICES)
+        f["n"], f["v"] = 3, faces
+        elements.append(("face", f.dtype, len(f)))
+        parts.append(f)
+    header = _header(elements).encode("ascii")
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as out:
+            out.write(header)
+            for part in parts:
+                out.write(part.tobytes())
+
+    atomic_write(path, write)
     return path.stat().st_size
 
 
@@ -60,25 +132,49 @@ def read_ply(path: Path, what: str, elements: tuple[str, ...] = ("vertex",), **k
     return ply
 
 
-def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
-    """``vertices``, ``faces``, ``colors`` and ``semantic`` of a PLY written above."""
+def read_mesh(path: Path, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices (V, 3) float64, triangles (F, 3) int64 and the raw vertex and face records."""
     elements = ("vertex", "face")
     # All faces are triangles; telling plyfile so makes it read them as one array (much faster).
     try:
-        ply = read_ply(path, "mesh file", elements,
-                       known_list_len={"face": {"vertex_indices": 3}})
+        ply = read_ply(path, what, elements, known_list_len={"face": {"vertex_indices": 3}})
     except DataError:  # e.g. a PLY with other polygons: read it the general way
-        ply = read_ply(path, "mesh file", elements)
+        ply = read_ply(path, what, elements)
+    v, f = ply["vertex"].data, ply["face"].data
+    for key in "xyz":
+        if key not in (v.dtype.names or ()):
+            raise DataError(f"{path}: the {what} has no per-vertex '{key}' property.")
+    faces = np.vstack(f["vertex_indices"]) if len(f) else np.zeros((0, 3), dtype=np.int64)
+    xyz = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
+    return xyz, faces.astype(np.int64), v, f
+
+
+def semantic_of(records: np.ndarray, space: str, path: Path, where: str) -> np.ndarray:
+    """The ``space`` (``semantic_train`` or ``semantic_raw``) class ids of PLY records, or the
+    legacy ``semantic`` property; a DataError naming the file when neither is there."""
+    names = records.dtype.names or ()
+    for key in (space, LEGACY_SEMANTIC):
+        if key in names:
+            return np.asarray(records[key], dtype=np.int64)
+    raise DataError(f"{path}: has no per-{where} '{space}' property.")
+
+
+def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
+                       colors: np.ndarray, semantic: np.ndarray) -> int:
+    """The scene mesh: per-vertex colour and ``semantic_train``; returns the file size."""
+    colors = np.asarray(colors)
+    return write_ply(path, vertices, faces, vertex={
+        "red": (colors[:, 0], "u1"), "green": (colors[:, 1], "u1"),
+        "blue": (colors[:, 2], "u1"), SEMANTIC_TRAIN: (semantic, "u1")})
+
+
+def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
+    """``vertices``, ``faces``, ``colors`` and ``semantic`` (train ids) of a scene mesh."""
     path = Path(path)
-    v = ply["vertex"].data
-    for key in ("x", "y", "z", "red", "green", "blue", "semantic"):
+    xyz, faces, v, _ = read_mesh(path, "mesh file")
+    for key in ("red", "green", "blue"):
         if key not in v.dtype.names:
             raise DataError(f"{path}: has no per-vertex '{key}' property.")
-    faces = np.vstack(ply["face"].data["vertex_indices"]) if len(ply["face"].data) else \
-        np.zeros((0, 3), dtype=np.int64)
-    return {
-        "vertices": np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64),
-        "faces": faces.astype(np.int64),
-        "colors": np.stack([v["red"], v["green"], v["blue"]], axis=1),
-        "semantic": np.asarray(v["semantic"]),
-    }
+    return {"vertices": xyz, "faces": faces,
+            "colors": np.stack([v["red"], v["green"], v["blue"]], axis=1),
+            "semantic": semantic_of(v, SEMANTIC_TRAIN, path, "vertex").astype(np.uint8)}

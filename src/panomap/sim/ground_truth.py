@@ -1,7 +1,9 @@
 """The exact ground truth written next to the sequence, in ``ground_truth/``:
 
-- ``mesh.ply``: the static scene (parked cars included), per-face ``semantic`` and ``instance``;
-- ``points.ply``: noise-free static hits of the whole sequence, one per 5 cm voxel, labelled;
+- ``mesh.ply``: the static scene (parked cars included), per-face ``semantic_raw`` (the raw
+  SemanticKITTI id) and ``instance``;
+- ``points.ply``: noise-free static hits of the whole sequence, one per 5 cm voxel, with
+  ``semantic_raw`` and ``instance``;
 - ``instances.json`` and ``cars/<id>.ply``: every parked car's box, type, seed and placed mesh.
 """
 
@@ -14,17 +16,16 @@ from pathlib import Path
 import numpy as np
 
 from panomap.io.atomic import atomic_write_text
+from panomap.mesh.ply import FACE_INDICES, SEMANTIC_RAW, assemble_ply
 from panomap.sim.geometry import LabelledMesh
-from panomap.sim.gt_points import assemble_ply
 from panomap.sim.parts import ParkedCar
 
 _VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
-_FACE = np.dtype([("vertex_indices", "<i4", (3,)), ("semantic", "<u2"), ("instance", "<u2")])
-_FACE_BODY = np.dtype([("n", "u1"), ("v", "<i4", (3,)), ("semantic", "<u2"), ("instance", "<u2")])
+_FACE = np.dtype([*FACE_INDICES, (SEMANTIC_RAW, "<u2"), ("instance", "<u2")])
 
 
 def write_mesh_ply(path: Path, meshes: LabelledMesh | Iterable[LabelledMesh]) -> Path:
-    """A binary PLY with float vertices and faces carrying ``semantic`` and ``instance``.
+    """A binary PLY with float vertices and faces carrying ``semantic_raw`` and ``instance``.
 
     ``meshes`` may be an iterator (the city's tiles): vertices and faces are streamed to two body
     files, so only one tile is in memory. plyfile writes list properties one row at a time
@@ -41,9 +42,9 @@ def write_mesh_ply(path: Path, meshes: LabelledMesh | Iterable[LabelledMesh]) ->
             v = np.empty(len(mesh.vertices), _VERTEX)
             for k, name in enumerate("xyz"):
                 v[name] = mesh.vertices[:, k]
-            f = np.empty(mesh.num_faces, _FACE_BODY)
+            f = np.empty(mesh.num_faces, _FACE)
             f["n"], f["v"] = 3, mesh.faces + nv
-            f["semantic"], f["instance"] = mesh.semantic, mesh.instance
+            f[SEMANTIC_RAW], f["instance"] = mesh.semantic, mesh.instance
             fv.write(v.tobytes())
             ff.write(f.tobytes())
             nv, nf = nv + len(v), nf + len(f)

@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from panomap.io.atomic import atomic_write
 from panomap.io.voxels import key_axis, voxel_keys
+from panomap.mesh.ply import SEMANTIC_RAW, assemble_ply
 
 GT_VOXEL_M = 0.05
-ROW = np.dtype([("key", "<i8"), ("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic", "<u2"),
+ROW = np.dtype([("key", "<i8"), ("x", "<f4"), ("y", "<f4"), ("z", "<f4"), (SEMANTIC_RAW, "<u2"),
                 ("instance", "<u2")])
-VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic", "<u2"),
+VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), (SEMANTIC_RAW, "<u2"),
                    ("instance", "<u2")])
 
 
@@ -40,7 +40,7 @@ class VoxelAccumulator:
         rows = np.empty(len(xyz), ROW)
         rows["key"] = voxel_keys(xyz, self.voxel)
         rows["x"], rows["y"], rows["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
-        rows["semantic"], rows["instance"] = semantic, instance
+        rows[SEMANTIC_RAW], rows["instance"] = semantic, instance
         self._batches.append(rows)
         self._pending += len(rows)
         if self._pending > self.merge_every:
@@ -114,31 +114,6 @@ class VoxelAccumulator:
         if self.spill_dir is not None:
             shutil.rmtree(self.spill_dir, ignore_errors=True)
         return count
-
-
-def assemble_ply(path: Path, elements: list[tuple[str, np.dtype, int]], bodies: list[Path]
-                 ) -> Path:
-    """Write a little-endian binary PLY atomically from body files already in its packed layout.
-
-    plyfile writes only the header (its row-by-row body writer takes minutes for a city); the
-    bodies are appended in order and then deleted. ``elements`` are (name, dtype, count).
-    """
-    from plyfile import PlyData, PlyElement
-
-    header = PlyData([PlyElement.describe(np.empty(n, dtype), name)
-                      for name, dtype, n in elements], byte_order="<").header
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "wb") as out:
-            out.write((header + "\n").encode("ascii"))
-            for body in bodies:
-                with open(body, "rb") as src:
-                    shutil.copyfileobj(src, out, length=1 << 24)
-
-    atomic_write(path, write)
-    for body in bodies:
-        body.unlink()
-    return path
 
 
 def _vertices(rows: np.ndarray) -> np.ndarray:

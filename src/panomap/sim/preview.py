@@ -14,20 +14,12 @@ from panomap.errors import DataError
 
 def read_labelled_mesh(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices (V, 3), faces (F, 3) and per-face raw labels of a ground-truth ``mesh.ply``."""
-    from plyfile import PlyData
+    from panomap.mesh.ply import SEMANTIC_RAW, read_mesh, semantic_of
 
     if not path.is_file():
         raise DataError(f"{path}: the ground-truth mesh is missing; run `panomap simulate` first.")
-    # A known list length lets plyfile read the faces as one array, not row by row.
-    try:
-        ply = PlyData.read(str(path), known_list_len={"face": {"vertex_indices": 3}})
-        v = np.stack([ply["vertex"][k] for k in "xyz"], axis=1).astype(np.float64)
-        face = ply["face"]
-        faces = np.stack(face["vertex_indices"]).astype(np.int64)
-        semantic = np.asarray(face["semantic"], np.int64)
-    except Exception as err:  # plyfile raises several types for truncated or foreign files
-        raise DataError(f"{path}: is not a readable labelled ground-truth mesh ({err}).") from None
-    return v, faces, semantic
+    v, faces, _, f = read_mesh(path, "ground-truth mesh")
+    return v, faces, semantic_of(f, SEMANTIC_RAW, path, "face")
 
 
 def write_preview(out: Path, png: Path | None = None, dpi: int = 110, margin_m: float = 60.0
