@@ -42,7 +42,7 @@ def simulate_command(
     elapsed = time.perf_counter() - t0
     png = None
     if preview:
-        from panomap.sim.preview import write_preview
+        from panomap.viz.preview import write_preview
 
         png = write_preview(out)
     meta = json.loads((out / "ground_truth" / "sim.json").read_text())
