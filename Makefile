@@ -10,7 +10,7 @@ UV := $(BIN)/uv
 # The tests read bags, MCAP and sensor captures and run KISS-ICP, so they need these extras too.
 EXTRAS ?= --extra dev --extra ros --extra odometry --extra sensors --extra ray
 
-.PHONY: demo test lint setup lock lock-check clean browser viewer-js
+.PHONY: demo test lint setup lock lock-check clean browser viewer-js docs
 
 setup: $(STAMP)
 
@@ -39,6 +39,10 @@ browser:
 # needed when js/ changes: the bundle is committed, so installing panomap needs no Node.
 viewer-js:
 	cd js && npm ci --no-audit --no-fund && npm run build
+
+# The README's figures block and docs/img/ from a fresh demo run (benchmarks/readme_figures.py).
+docs: setup
+	nice $(BIN)/python benchmarks/readme_figures.py
 
 lint: setup
 	$(BIN)/ruff check .

@@ -26,7 +26,7 @@ def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
     for name in ("config.yaml", "scene_model.pt", "mesh/scene.ply", "metrics.json",
                  "mesh/panoptic.ply", "tsdf/mesh/scene.ply", "tsdf/metrics.json", "demo.json"):
         assert (run / name).is_file(), name
-    for png in ("render_panomap.png", "render_tsdf.png"):
+    for png in ("render_panomap.png", "render_panoptic.png", "render_tsdf.png"):
         assert 5_000 < (run / png).stat().st_size < 300_000
     m = json.loads((run / "metrics.json").read_text())
     # Loose floors for a 60-iteration map: a real surface and real labels, not the targets.

@@ -89,6 +89,14 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
     for c in report["cars"]:
         m = c["methods"]["prior"]
         assert 0.0 <= m["f_0.05"] <= m["f_0.1"] <= 1.0
+    # render draws both meshes with a legend and a scale bar.
+    for argv, png in ((["render", str(run)], "render_scene.png"),
+                      (["render", str(run), "--panoptic"], "render_panoptic.png")):
+        try:
+            main(argv)
+        except SystemExit as err:
+            assert err.code in (0, None)
+        assert 5_000 < (run / png).stat().st_size < 400_000
 
 
 def test_a_car_the_prior_does_not_fit_keeps_the_scene_faces_and_is_marked(tmp_path) -> None:

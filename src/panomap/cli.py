@@ -30,6 +30,7 @@ from panomap.commands import (
     map,
     mesh,
     prior,
+    render,
     simulate,
     view,
 )
@@ -50,6 +51,7 @@ simulate.register(app)
 map.register(app)
 mesh.register(app)
 eval.register(app)
+render.register(app)
 instances.register(app)
 eval_instances.register(app)
 prior.register(app)

@@ -109,17 +109,18 @@ def _tsdf(run: Run, voxel_m: float, resume: bool, con: Console) -> dict:
     return run.tsdf_baseline(voxel_m, out=tsdf)
 
 
-def _render(run: Run, preset: str, voxel_m: float, con: Console) -> dict:
-    # From the viewer's scene description, so these pictures and `panomap view` agree.
-    from panomap.viz.viewer.run_scene import render_run
-
+def _render(run: Run, preset: str, voxel_m: float, instances: bool, con: Console) -> dict:
     _stage(con, "render")
     out = {}
-    with con.status("rendering the panomap and TSDF meshes"):
-        out["panomap"] = str(render_run(run.root, run.render_path("panomap"),
-                                        f"panomap ({preset} city)"))
-        out["tsdf"] = str(render_run(run.baseline("tsdf").root, run.render_path("tsdf"),
-                                     f"TSDF {voxel_m:g} m ({preset} city)"))
+    with con.status("rendering the panomap, panoptic and TSDF meshes"):
+        out["panomap"] = str(run.render(out=run.render_path("panomap"),
+                                        title=f"panomap ({preset} city)"))
+        if instances:
+            out["panoptic"] = str(run.render(panoptic=True,
+                                             title=f"panomap + completed cars ({preset} city)"))
+        tsdf = run.baseline("tsdf")
+        out["tsdf"] = str(tsdf.render(out=run.render_path("tsdf"),
+                                      title=f"TSDF {voxel_m:g} m ({preset} city)"))
     return out
 
 
@@ -176,7 +177,7 @@ def _stages(run: Run, cfg: Config, data: Path | None, labels: dict, resume: bool
     ours |= {"time_s": map_s + mesh_s, "map_s": map_s, "mesh_s": mesh_s}
     panoptic = _panoptic(run, cfg, con) if instances else None
     tsdf = _tsdf(run, tsdf_voxel_m, resume, con)
-    renders = _render(run, preset, tsdf_voxel_m, con) if render else {}
+    renders = _render(run, preset, tsdf_voxel_m, instances, con) if render else {}
 
     results = {"panomap": ours, "tsdf": tsdf}
     ratio = tsdf["memory"]["map_bytes"] / max(ours["memory"]["map_bytes"], 1)

@@ -296,6 +296,24 @@ class Run:
             out.write_json(out.metrics, metrics)
         return metrics
 
+    def render(self, panoptic: bool = False, out: Path | None = None, title: str = "") -> Path:
+        """A PNG of RUN/mesh/scene.ply (or the panoptic mesh, completed cars coloured one by
+        one), bird's-eye with a scale bar and oblique, with a class legend; default
+        RUN/render_scene.png or RUN/render_panoptic.png."""
+        from panomap.viz.render import render_panoptic, render_ply
+
+        if panoptic:
+            if not self.panoptic_path.is_file():
+                raise DataError(f"{self.panoptic_path}: does not exist; run `panomap instances "
+                                f"{self.root}` first.")
+            return render_panoptic(self.panoptic_path, out or self.render_path("panoptic"),
+                                   title or f"panoptic map: {self.root}")
+        if not self.mesh_path.is_file():
+            raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
+                            "first.")
+        return render_ply(self.mesh_path, out or self.render_path("scene"),
+                          title or f"semantic mesh: {self.root}")
+
     def _scene(self, device: str | None):
         from panomap.device import pick_device
         from panomap.scene import SceneMap

@@ -22,7 +22,12 @@ def info(
         typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti, folder, rosbag."),
     ] = None,
     max_scans: Annotated[
-        int, typer.Option("--max-scans", min=1, help="Read at most this many scans, evenly spaced.")
+        int | None, typer.Option("--max-scans", min=1, help="Look at the first N scans only "
+                                 "(as in `map`; default all).")
+    ] = None,
+    sample: Annotated[
+        int, typer.Option("--sample", min=1, help="Read at most this many of them, evenly "
+                          "spaced, for the point statistics.")
     ] = 200,
     topic: recording.Topic = None,
     base_frame: recording.BaseFrame = None,
@@ -46,7 +51,8 @@ def info(
     ds = open_dataset(path, sequence=sequence, dataloader=dataloader, **ropts)
     # Each scan read is validated (NaN, labels) and adds to the bounds. A long sequence is sampled
     # evenly, so that `info` on a 4541-scan KITTI sequence does not read 9 GB.
-    indices = np.unique(np.linspace(0, len(ds) - 1, min(len(ds), max_scans)).astype(int))
+    n = len(ds) if max_scans is None else min(len(ds), max_scans)
+    indices = np.unique(np.linspace(0, n - 1, min(n, sample)).astype(int))
     counts, lo, hi, first_labelled = [], np.full(3, np.inf), np.full(3, -np.inf), None
     for i in tqdm(indices, desc="reading scans", unit="scan", leave=False):
         scan = ds[i]
@@ -61,7 +67,8 @@ def info(
     table.add_column("value")
     table.add_row("format", type(ds).name)
     table.add_row("scans", str(len(ds)))
-    read = "all scans" if len(indices) == len(ds) else f"{len(indices)} evenly spaced scans"
+    read = ("all scans" if len(indices) == len(ds) else
+            f"{len(indices)} evenly spaced scans of the first {n}")
     table.add_row("scans read", read)
     table.add_row("mean points per scan", f"{np.mean(counts):,.0f}")
     table.add_row("labelled scans", str(ds.num_labelled()))

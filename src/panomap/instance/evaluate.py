@@ -20,9 +20,9 @@ from panomap.eval.metrics import metrics_from_distances, nearest_distances
 from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisson_mesh, siren_mesh
 from panomap.instance.box import CarBox
 from panomap.instance.panoptic import inside_car
-from panomap.viz.cars import render_comparison
 from panomap.io.atomic import atomic_write_text
 from panomap.mesh.sample import load_mesh, sample_mesh_points
+from panomap.viz.cars import render_comparison
 
 # "chosen" is what the panoptic map holds: the prior's completion where it fitted the car's
 # points, the scene crop where the pipeline kept the scene's geometry (``"completion": "scene"``).

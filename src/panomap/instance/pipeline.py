@@ -23,7 +23,7 @@ from panomap.config import InstanceConfig
 from panomap.errors import DataError
 from panomap.instance.extract import BoxLimits, CarObservation, extract_instances
 from panomap.instance.fit import FitSettings, fit_car
-from panomap.instance.panoptic import face_labels, merge_cars, write_panoptic_ply
+from panomap.instance.panoptic import CAR_TRAIN_ID, face_labels, merge_cars, write_panoptic_ply
 from panomap.io.atomic import atomic_write_text
 
 
@@ -69,6 +69,19 @@ def _scene_arrays(run_dir: Path):
     return m["vertices"], m["faces"], face_labels(m["faces"], m["semantic"].astype(np.int64))
 
 
+def _write_car(path: Path, mesh, instance_id: int) -> None:
+    """A completed car with its class and instance on every vertex, like the panoptic map."""
+    from panomap.io.labels import train_colors
+    from panomap.mesh.ply import SEMANTIC_TRAIN, write_ply
+
+    n = len(mesh.vertices)
+    rgb = train_colors(np.full(n, CAR_TRAIN_ID))
+    write_ply(path, mesh.vertices, mesh.faces, vertex={
+        "red": (rgb[:, 0], "u1"), "green": (rgb[:, 1], "u1"), "blue": (rgb[:, 2], "u1"),
+        SEMANTIC_TRAIN: (np.full(n, CAR_TRAIN_ID), "u1"), "instance": (np.full(n, instance_id),
+                                                                       "u4")})
+
+
 def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_dir: Path,
                   progress: bool = True) -> tuple[list[dict], list[tuple], list[int]]:
     """Fit every car; write its mesh and points; return (records, merge items, failed ids).
@@ -88,7 +101,7 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
         if result is None:
             failed.append(car.instance_id)
             continue
-        result.mesh.export(out_dir / f"{car.instance_id}.ply")
+        _write_car(out_dir / f"{car.instance_id}.ply", result.mesh, car.instance_id)
         fits = result.residual_m <= cfg.max_fit_residual_m
         # The scene faces that go (or stay, tagged) are those in the observed box: where the
         # car's points are. The fit's corrected box only places the completion.

@@ -125,8 +125,8 @@ class Trainer:
             self.step(pool, lo, hi)
             self.final_done += 1
             if bar is not None:
-                bar.set_description(f"final {self.final_done}/{total}")
                 bar.set_postfix_str(self.postfix(), refresh=False)
+                bar.update(1)
             if self.final_done % every == 0:
                 self.save_checkpoint()
 
@@ -140,10 +140,12 @@ class Trainer:
         return self.memory.with_origins() if self.uses_rays else self.memory.data
 
     def postfix(self) -> str:
+        """Short enough for an 80-column bar: the surface distance, the semantic loss and the
+        throughput (every term is in map_summary.json)."""
         t = self.stats["last_terms"]
         pps = self.stats["points"] / max(self.stats["train_s"], 1e-9)
-        terms = " ".join(f"{k}={v:.3g}" for k, v in t.items())
-        return f"{terms} pts/s={pps:,.0f}"
+        shown = " ".join(f"{k}={t[k]:.2g}" for k in ("surf", "sem") if k in t)
+        return f"{shown} {pps / 1000:.0f}k pts/s"
 
     # --- the whole stream -------------------------------------------------------------------
     def run(self, progress: bool = True) -> dict:
@@ -151,18 +153,22 @@ class Trainer:
 
         K = self.num_keyframes
         bar = tqdm(total=K, initial=self.next_keyframe, disable=not progress, unit="kf",
-                   dynamic_ncols=True)
+                   desc="keyframes", dynamic_ncols=True)
         every = self.cfg.train.checkpoint_every_keyframes
         for kf in iter_keyframes(self.dataset, self.indices, self.next_keyframe, self.cfg.data,
                                  self.cfg.sampling, self.norm):
-            bar.set_description(f"keyframe {kf.number + 1}/{K}")
             self.train_keyframe(kf)
             bar.set_postfix_str(self.postfix(), refresh=False)
             bar.update(1)
             if self.next_keyframe % every == 0 and self.next_keyframe < K:
                 self.save_checkpoint()
-        self.train_final(bar)
         bar.close()
+        # The consolidation pass is most of the time on a small map: it gets its own bar.
+        final = tqdm(total=self.cfg.train.final_iterations, initial=self.final_done,
+                     disable=not progress or self.cfg.train.final_iterations == 0,
+                     desc="final pass", unit="it", dynamic_ncols=True)
+        self.train_final(final)
+        final.close()
         self.save_checkpoint()
         self.export()
         return self.summary()

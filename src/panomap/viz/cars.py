@@ -11,16 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from panomap.instance.box import CarBox
+from panomap.viz.render import decimate
 
 
 def _triangles(mesh, box: CarBox, max_faces: int) -> np.ndarray:
-    import open3d as o3d
-
-    o3 = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(box.to_box(mesh.vertices)),
-                                   o3d.utility.Vector3iVector(np.asarray(mesh.faces)))
-    if len(mesh.faces) > max_faces:
-        o3 = o3.simplify_quadric_decimation(max_faces)
-    return np.asarray(o3.vertices)[np.asarray(o3.triangles)]
+    v, f, _ = decimate(box.to_box(mesh.vertices), np.asarray(mesh.faces), None, max_faces)
+    return v[f]
 
 
 def _panel(ax, title: str, box: CarBox, mesh=None, points=None, max_faces: int = 3000) -> None:

@@ -1,6 +1,5 @@
 """A bird's-eye PNG of a simulated city: the ground-truth mesh coloured by class, the ego
-trajectory on top. Drawn with matplotlib's PolyCollection, lowest faces first so roofs cover the
-ground, and shaded by height so buildings read as 3D.
+trajectory on top, a legend and a scale bar; drawn by panomap.viz.render's bird's-eye view.
 """
 
 from __future__ import annotations
@@ -30,11 +29,11 @@ def write_preview(out: Path, png: Path | None = None, dpi: int = 110, margin_m: 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import PolyCollection
     from matplotlib.patches import Patch
 
     from panomap.io.labels import raw_colors, raw_name
     from panomap.io.semantic_kitti import SemanticKittiSequence
+    from panomap.viz.render import draw_birdseye, scale_bar
 
     out = Path(out)
     png = Path(png) if png else out / "preview.png"
@@ -50,28 +49,18 @@ def write_preview(out: Path, png: Path | None = None, dpi: int = 110, margin_m: 
     area = np.linalg.norm(normal_z, axis=1)
     up = np.abs(normal_z[:, 2]) > 0.2 * np.maximum(area, 1e-12)  # walls vanish from above
     tri, sem = tri[up], sem[up]
-    z = tri[:, :, 2].mean(1)
-    order = np.argsort(z, kind="stable")
-    tri, sem, z = tri[order], sem[order], z[order]
-    # Shade by height over the local ground so tall buildings read lighter.
-    shade = np.clip(0.75 + 0.25 * (z - np.percentile(z, 5)) / 25.0, 0.6, 1.0)[:, None]
-    colours = np.clip(raw_colors(sem) / 255.0 * shade, 0, 1)
 
     fig, ax = plt.subplots(figsize=(7.5, 7.5))
-    ax.add_collection(PolyCollection(tri[:, :, :2], facecolors=colours, edgecolors="none",
-                                     antialiaseds=False, rasterized=True))
+    lo, hi = np.maximum(lo, v[:, :2].min(0)), np.minimum(hi, v[:, :2].max(0))
+    draw_birdseye(ax, tri, raw_colors(sem) / 255.0, lo, hi)
     ax.plot(poses[:, 0, 3], poses[:, 1, 3], color="white", lw=3.0)
     ax.plot(poses[:, 0, 3], poses[:, 1, 3], color="black", lw=1.2, label="ego trajectory")
     ax.plot(*poses[0, :2, 3], "o", color="black", ms=6)
-    lo, hi = np.maximum(lo, v[:, :2].min(0)), np.minimum(hi, v[:, :2].max(0))
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    present = np.unique(sem).tolist()
+    scale_bar(ax, float(max(hi - lo)))
     handles = [Patch(color=raw_colors(np.array([c]))[0] / 255.0, label=raw_name(c))
-               for c in present]
+               for c in np.unique(sem).tolist()]
     ax.legend(handles=[*handles, ax.lines[1]], loc="upper left", bbox_to_anchor=(1.01, 1.0),
               fontsize=8, frameon=False)
     ax.set_title(f"{out.name}: ground truth and trajectory ({len(poses)} scans)")
