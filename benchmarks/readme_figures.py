@@ -4,9 +4,9 @@
     .venv/bin/python benchmarks/readme_figures.py --run RUN       # reuse a finished demo run
     make docs                                                     # the first line
 
-It copies the run's renders to docs/img/ and rewrites the block between the ``figures`` markers
-in README.md: the result table, the mesh and instance counts, the wall time and the disk used,
-with the date, the machine and the command that produced them.
+It copies the run's renders (and a preview of its simulated city) to docs/img/ and rewrites the
+block between the ``figures`` markers in README.md: the result table, the mesh and instance
+counts, the wall time and the disk used, with the date, the machine and the command.
 """
 
 from __future__ import annotations
@@ -102,6 +102,10 @@ def main() -> None:
         src = run / f"render_{name}.png"
         if src.is_file():
             shutil.copyfile(src, IMG / target)
+    if (run / "data" / "ground_truth").is_dir():
+        from panomap.viz.preview import write_preview
+
+        write_preview(run / "data", IMG / "small_preview.png")
     text = README.read_text()
     if START not in text or END not in text:
         raise SystemExit(f"{README}: has no {START} ... {END} block to fill.")
