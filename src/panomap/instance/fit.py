@@ -42,7 +42,7 @@ class FitSettings:
     grid_resolution: int = 64
     seed: int = 0
     refine_pose: bool = True  # optimise a PoseCorrection of the box jointly with z
-    pose_learning_rate: float = 3e-3  # Adam's step for yaw (rad), shift and log-scale (unit cube)
+    pose_learning_rate: float = 3e-2  # Adam's step for yaw (rad), shift and log-scale (unit cube)
     pose_weight: float = 1e-3  # weight of the pose penalty, in units of the mean |SDF| data term
     # The penalty's standard deviations: a detector's typical yaw (~10 deg), centre and size error.
     yaw_sigma_rad: float = 0.17
