@@ -41,12 +41,14 @@ def test_version_prints_the_package_version(capsys):
 def test_map_refuses_a_trained_run_unless_overwrite(tmp_path, tiny_city, capsys):
     run = tmp_path / "run"
     run.mkdir()
-    (run / "scene_model.pt").write_bytes(b"old")
-    with pytest.raises(SystemExit) as exc:
-        main(["map", str(tiny_city), "--out", str(run)])
-    assert exc.value.code == 2
-    assert "--overwrite" in capsys.readouterr().err
-    assert (run / "scene_model.pt").read_bytes() == b"old"
+    for name in ("scene_model.safetensors", "scene_model.pt"):  # this format and the old one
+        (run / name).write_bytes(b"old")
+        with pytest.raises(SystemExit) as exc:
+            main(["map", str(tiny_city), "--out", str(run)])
+        assert exc.value.code == 2
+        assert "--overwrite" in capsys.readouterr().err
+        assert (run / name).read_bytes() == b"old"
+        (run / name).unlink()
 
 
 def test_demo_resume_without_out_and_no_latest_refuses(tmp_path, monkeypatch, capsys):

@@ -23,7 +23,7 @@ FAST = {
 def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
     run = tmp_path / "run"
     s = run_demo(out=run, preset="tiny", data=tiny_city, overrides=FAST, tsdf_voxel_m=0.2)
-    for name in ("config.yaml", "scene_model.pt", "mesh/scene.ply", "metrics.json",
+    for name in ("config.yaml", "scene_model.safetensors", "mesh/scene.ply", "metrics.json",
                  "mesh/panoptic.ply", "tsdf/mesh/scene.ply", "tsdf/metrics.json", "demo.json"):
         assert (run / name).is_file(), name
     for png in ("render_panomap.png", "render_panoptic.png", "render_tsdf.png"):

@@ -17,11 +17,11 @@ from panomap.sim.cars import HELDOUT_SEED_BASE, make_car
 
 @pytest.fixture(scope="module")
 def prior() -> CarPrior:
-    return CarPrior.load(resolve_prior("priors/car.pt"))
+    return CarPrior.load(resolve_prior("priors/car.safetensors"))
 
 
 def test_shipped_prior_is_small_enough(prior) -> None:
-    path = resolve_prior("priors/car.pt")
+    path = resolve_prior("priors/car.safetensors")
     assert path.stat().st_size <= 2.4e6
     assert prior.latents.shape[1] == prior.arch.latent_dim
 

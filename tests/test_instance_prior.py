@@ -36,7 +36,7 @@ def test_short_trained_prior_reconstructs_a_training_car(samples, tmp_path) -> N
     shapes, data, names = samples
     cfg = PriorTraining(epochs=600, shapes_per_batch=3, points_per_shape=1024, arch=ARCH,
                         decoder_lr=5e-3, latent_lr=1e-2)
-    prior = train_prior(data, names, tmp_path / "p.pt", cfg, progress=False)
+    prior = train_prior(data, names, tmp_path / "p.safetensors", cfg, progress=False)
     hist = prior.info["loss_history"]
     assert hist[-1] < 0.2 * hist[0]
     cars = [normalise_mesh(mesh)[0] for _, mesh in shapes]
@@ -56,7 +56,7 @@ def test_short_trained_prior_reconstructs_a_training_car(samples, tmp_path) -> N
 
 def test_prior_round_trips_and_training_resumes(samples, tmp_path) -> None:
     _, data, names = samples
-    out = tmp_path / "p.pt"
+    out = tmp_path / "p.safetensors"
     small = PriorTraining(epochs=2, shapes_per_batch=3, points_per_shape=256, arch=ARCH)
     first = train_prior(data, names, out, small, progress=False)
     assert resume_path(out).is_file()

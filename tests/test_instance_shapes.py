@@ -41,7 +41,7 @@ def test_shapenet_folder_is_read_in_the_car_frame(tmp_path) -> None:
 
 def test_prior_train_command_on_a_shapenet_folder(tmp_path) -> None:
     root = _fake_shapenet(tmp_path / "sn")
-    out = tmp_path / "prior.pt"
+    out = tmp_path / "prior.safetensors"
     sets = ["prior.shapes=2", "prior.samples_per_shape=1000", "prior.epochs=3",
             "prior.latent_dim=8", "prior.hidden_dim=16", "prior.num_layers=2",
             "prior.points_per_shape=128"]

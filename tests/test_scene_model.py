@@ -89,15 +89,16 @@ def test_scene_map_roundtrip(tmp_path):
 
 def test_scene_map_load_errors_name_the_file(tmp_path):
     from panomap.errors import DataError
+    from panomap.io import tensorfile
     from panomap.scene.checkpoint import SCENE_MODEL_NAME
 
-    torch.save({"format": 1}, tmp_path / SCENE_MODEL_NAME)
-    with pytest.raises(DataError, match="scene_model.pt: is not a panomap file"):
+    tensorfile.save(tmp_path / SCENE_MODEL_NAME, {"format": 1}, "something-else")
+    with pytest.raises(DataError, match="scene_model.safetensors: is a 'something-else' file"):
         SceneMap.load(tmp_path)
     cfg = ModelConfig(hidden_dim=16, semantic_hidden_dim=16, num_frequencies=8)
     norm = Normalizer(np.zeros(3), np.ones(3))
     blob = cfg.model_dump(mode="json")
     save_scene_model(tmp_path, SceneModel(cfg, 0.5), blob | {"hidden_dim": 32},
                      norm.state_dict(), np.zeros((1, 3), np.float32), np.zeros(1, np.uint8))
-    with pytest.raises(DataError, match="scene_model.pt: its network does not match"):
+    with pytest.raises(DataError, match="scene_model.safetensors: its network does not match"):
         SceneMap.load(tmp_path)

@@ -16,6 +16,7 @@ import yaml
 
 from panomap.config import Config, dump_config, load_config
 from panomap.scene import SceneMap
+from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME, load_state
 from panomap.scene.trainer import Trainer
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -85,7 +86,7 @@ def test_small_model_fits_held_out_surface_and_sign(trained_street):
     # 1 m in front of the wall (the sensor's side) the SDF is positive and roughly 1 m.
     assert np.mean(q["front_sdf_m"] > 0) > 0.95 and 0.3 < np.median(q["front_sdf_m"]) < 1.5
     assert q["semantic_acc"] > 0.9
-    assert (trained_street / "checkpoint.pt").is_file()
+    assert (trained_street / CHECKPOINT_NAME).is_file()
 
 
 def _write_run_config(tmp: Path, cfg: Config) -> Path:
@@ -105,15 +106,15 @@ def test_kill_and_resume_matches_an_uninterrupted_run(tmp_path):
                    capture_output=True)
     proc = subprocess.Popen([*PANOMAP, *common, "--out", str(killed)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ckpt = killed / "checkpoint.pt"
+    ckpt = killed / CHECKPOINT_NAME
     while not ckpt.exists() and proc.poll() is None:
         time.sleep(0.01)
     time.sleep(0.5)
     assert proc.poll() is None, "the run ended before it could be killed; make it longer"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert not (killed / "scene_model.pt").exists()
-    stopped_at = torch.load(ckpt, weights_only=False)["next_keyframe"]
+    assert not (killed / SCENE_MODEL_NAME).exists()
+    stopped_at = load_state(ckpt)["next_keyframe"]
     assert 1 <= stopped_at < 5
     subprocess.run([*PANOMAP, "map", str(data), "--out", str(killed), "--resume", "--device", "cpu",
                     "-q"], check=True, env=env, capture_output=True)

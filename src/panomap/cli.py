@@ -22,6 +22,7 @@ from panomap.commands import (
     bench,
     config,
     convert,
+    convert_legacy,
     demo,
     eval,
     eval_instances,
@@ -60,6 +61,7 @@ convert.register(app)
 bench.register(app)
 demo.register(app)
 view.register(app)
+convert_legacy.register(app)
 
 
 def _version(value: bool) -> None:

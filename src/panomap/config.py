@@ -207,7 +207,7 @@ class EvalConfig(Section):
 
 class InstanceConfig(Section):
     min_points: int = Field(100, ge=1, description="Skip cars seen with fewer points.")
-    prior_path: str = Field("priors/car.pt", description="The trained category prior.")
+    prior_path: str = Field("priors/car.safetensors", description="The trained category prior.")
     fit_iterations: int = Field(100, ge=0, description="Adam steps on z per heading.")
     fit_learning_rate: float = Field(5e-3, gt=0.0)
     fit_max_points: int = Field(1500, ge=10, description="Observed points used per car.")

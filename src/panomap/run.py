@@ -4,8 +4,9 @@ This is the one place that names the files of a run folder::
 
     RUN/config.yaml          the resolved config that produced the run (every field)
     RUN/run.json             the data it was made from (path, sequence, dataloader), version
-    RUN/checkpoint.pt        the resumable training state
-    RUN/scene_model.pt       the trained scene map (panomap.scene.SceneMap.load)
+    RUN/checkpoint.safetensors     the resumable training state (safetensors + JSON, no pickle)
+    RUN/scene_model.safetensors    the trained scene map (panomap.scene.SceneMap.load)
+    RUN/.panomap.lock        the PID of the process writing the run (panomap.runlock)
     RUN/map_summary.json     what training did (keyframes, iterations, time, memory)
     RUN/loss.json, loss.png  every training step's loss terms, and their plot
     RUN/mesh/scene.ply       the semantic mesh;  RUN/mesh/panoptic.ply  with the completed cars
@@ -37,6 +38,8 @@ from panomap.errors import DataError
 from panomap.io.atomic import atomic_write_text
 
 RESULTS = Path("results")
+# The keyword options a run.json may pass to a dataloader (panomap.commands.recording's).
+_READER_OPTIONS = ("topic", "base_frame", "sensor_frame", "odom_topic")
 
 
 class Run:
@@ -85,6 +88,7 @@ class Run:
         leave the old mesh, metrics and instances next to a new model.
         """
         run = cls(out if out is not None else _timestamped(base, prefix))
+        run.check_links()
         if run.holds_results() and not overwrite:
             raise DataError(f"{run.root}: already holds a run; pass --overwrite to replace it, "
                             "or --resume to continue it.")
@@ -103,12 +107,30 @@ class Run:
         run = cls(root)
         if not run.root.is_dir():
             raise DataError(f"{run.root}: run folder does not exist.")
+        run.check_links()
         return run
 
+    def check_links(self) -> None:
+        """Refuse a run folder whose outputs are links out of it: a shared folder with
+        ``mesh -> ~/.ssh`` would otherwise make panomap write wherever the link points."""
+        if not self.root.is_dir():
+            return
+        root = self.root.resolve()
+        outputs = (self.config_path, self.run_json, self.checkpoint, self.scene_model,
+                   self.map_summary, self.metrics, self.demo_json, self.mesh_path.parent,
+                   self.mesh_path, self.panoptic_path, self.instances_dir, self.root / "tsdf")
+        for p in outputs:
+            if p.is_symlink() or (p.exists() and not p.resolve().is_relative_to(root)):
+                raise DataError(f"{p}: is a link to {p.resolve()}; panomap writes only inside "
+                                "its run folder, so replace the link with a plain file or folder.")
+
     def holds_results(self) -> bool:
+        from panomap.scene.checkpoint import LEGACY
+
+        old = [self.root / name for name in LEGACY]  # a run from before the safetensors format
         return self.root.is_dir() and any(
             p.exists() for p in (self.scene_model, self.checkpoint, self.mesh_path, self.metrics,
-                                 self.instances_dir, self.tiles_index))
+                                 self.instances_dir, self.tiles_index, *old))
 
     def clear(self) -> None:
         """Remove what a previous run left (its model, meshes, metrics, instances, baselines)."""
@@ -139,7 +161,7 @@ class Run:
         keyword arguments, e.g. a recording's topic), so later stages need only the run."""
         from panomap import __version__
 
-        info = self.read_json(self.run_json) if self.run_json.is_file() else {}
+        info = self._data_info()
         info |= {"data": str(Path(data).resolve()), "sequence": sequence,
                  "dataloader": dataloader, "options": options or {},
                  "panomap_version": __version__}
@@ -149,15 +171,14 @@ class Run:
     @property
     def data_path(self) -> Path | None:
         """The dataset the run was made from, or None if it was not recorded."""
-        if not self.run_json.is_file():
-            return None
-        return Path(self.read_json(self.run_json)["data"])
+        info = self._data_info()
+        return Path(info["data"]) if "data" in info else None
 
     def dataset(self, data: str | Path | None = None):
         """The run's dataset (``data`` overrides the recorded path)."""
         from panomap.io import open_dataset
 
-        info = self.read_json(self.run_json) if self.run_json.is_file() else {}
+        info = self._data_info()
         if data is None:
             if "data" not in info:
                 raise DataError(f"{self.run_json}: does not exist, so the run does not say which "
@@ -186,37 +207,63 @@ class Run:
     def read_json(path: Path) -> Any:
         try:
             return json.loads(Path(path).read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise DataError(f"{path}: cannot be read as JSON ({err}).") from None
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as err:
+            why = err if isinstance(err, json.JSONDecodeError) else err.__class__.__name__
+            raise DataError(f"{path}: cannot be read as JSON ({why}).") from None
+
+    def _data_info(self) -> dict:
+        """RUN/run.json, checked: the data path, sequence and dataloader are strings and the
+        reader options are the recording readers' own (a shared run folder names no others)."""
+        info = self.read_json(self.run_json) if self.run_json.is_file() else {}
+        ok = isinstance(info, dict) and all(
+            isinstance(info.get(k), (str, type(None))) for k in ("data", "sequence", "dataloader"))
+        options = info.get("options", {}) if ok else {}
+        ok = ok and isinstance(options, dict) and all(
+            k in _READER_OPTIONS and isinstance(v, (str, type(None))) for k, v in options.items())
+        if not ok:
+            raise DataError(f"{self.run_json}: is not a panomap run.json (an object with the "
+                            "data path, sequence, dataloader and reader options as strings).")
+        return info
 
     # --- stages ---------------------------------------------------------------------------------
     def require_model(self) -> None:
+        from panomap.scene.checkpoint import load_state
+
+        if not self.scene_model.is_file() and (self.root / "scene_model.pt").is_file():
+            load_state(self.scene_model)  # an old pickle run: names panomap convert-legacy
         if not self.scene_model.is_file() and not self.tiles_index.is_file():
             raise DataError(f"{self.root}: has no {self.scene_model.name}; train it first with "
                             "`panomap map`.")
 
     def train(self, dataset=None, device: str | None = None, resume: bool = False,
-              progress: bool = True, callbacks: tuple = ()) -> dict:
+              force: bool = False, progress: bool = True, callbacks: tuple = ()) -> dict:
         """Train the scene model (from the checkpoint when ``resume``); writes map_summary.json
         and the loss history with its plot. ``callbacks`` join ``Trainer.callbacks`` (the live
-        viewer is one)."""
+        viewer is one). A resumed checkpoint must have been trained with the same config unless
+        ``force``; the run folder is locked against a second writer meanwhile."""
         from panomap.device import pick_device
+        from panomap.runlock import run_lock
+        from panomap.scene.checkpoint import LEGACY_CHECKPOINT_NAME
         from panomap.scene.trainer import Trainer
         from panomap.viz.loss import LossHistory
 
-        cfg = self.config
-        dev = pick_device(device or cfg.train.device)
-        trainer = Trainer(cfg, dataset if dataset is not None else self.dataset(), self.root, dev)
-        if resume and self.checkpoint.is_file():
-            trainer.load_checkpoint(self.checkpoint)
-        history = LossHistory(self.loss_json, self.loss_png, cfg.loss)
-        trainer.callbacks.extend([history, *callbacks])
-        t0 = time.perf_counter()
-        summary = trainer.run(progress=progress)
-        history.save()
-        summary["wall_s"] = time.perf_counter() - t0
-        summary["device"] = str(dev)
-        self.write_json(self.map_summary, summary)
+        with run_lock(self.root):
+            cfg = self.config
+            dev = pick_device(device or cfg.train.device)
+            data = dataset if dataset is not None else self.dataset()
+            trainer = Trainer(cfg, data, self.root, dev)
+            # An old checkpoint.pt alone is named by load_checkpoint, not silently retrained.
+            if resume and (self.checkpoint.is_file()
+                           or (self.root / LEGACY_CHECKPOINT_NAME).is_file()):
+                trainer.load_checkpoint(self.checkpoint, force=force)
+            history = LossHistory(self.loss_json, self.loss_png, cfg.loss)
+            trainer.callbacks.extend([history, *callbacks])
+            t0 = time.perf_counter()
+            summary = trainer.run(progress=progress)
+            history.save()
+            summary["wall_s"] = time.perf_counter() - t0
+            summary["device"] = str(dev)
+            self.write_json(self.map_summary, summary)
         return summary
 
     def train_tiles(self, data: str | Path | None = None, sequence: str = "00",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Annotated
 
@@ -66,6 +67,9 @@ def map_command(
     storage: Annotated[
         Path | None, typer.Option("--storage", help="Tile folders go here (default RUN/tiles).")
     ] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="With --resume: continue even if config.yaml changed since the checkpoint."
+    )] = False,
 ) -> None:
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
@@ -73,12 +77,14 @@ def map_command(
     --resume) and scene_model.pt (for panomap.scene.SceneMap.load). Without --config the cpu
     preset is used (`panomap config dump` shows it). With --tiles it gets tiles.json and one
     model per tile instead; --resume on a tiled run also maps the scans that arrived since
-    (a larger --max-scans, or more scans in the data).
+    (a larger --max-scans, or more scans in the data). One process at a time writes a run folder
+    (RUN/.panomap.lock); checkpoint and scene model are .safetensors files.
     """
     from panomap.commands.tiling import check_tile_options, tiled_config
     from panomap.errors import ConfigError
     from panomap.io import open_dataset
     from panomap.run import Run
+    from panomap.runlock import run_lock
 
     if resume and out is None:
         raise ConfigError("--resume continues the run in --out; name it with --out RUN.")
@@ -105,32 +111,36 @@ def map_command(
         return
     if odometry is None:
         dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
-    if cfg is None:
-        run = Run.open(out)
-        if not run.config_path.is_file():
-            raise ConfigError(f"{run.config_path}: does not exist, so there is no run to resume.")
-        run.record_data(data, sequence, dataloader, reader)
-    else:
-        if max_scans is not None:
-            cfg.data.max_scans = max_scans
-        run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite,
-                         data_options=reader)
-    if odometry is not None:
-        from panomap.odometry.run import odometry_dataset
+    # The lock is taken before --overwrite clears anything (a timestamped folder is new).
+    lock = run_lock(out) if out is not None else contextlib.nullcontext()
+    with lock:
+        if cfg is None:
+            run = Run.open(out)
+            if not run.config_path.is_file():
+                raise ConfigError(f"{run.config_path}: does not exist, so there is no run to "
+                                  "resume.")
+            run.record_data(data, sequence, dataloader, reader)
+        else:
+            if max_scans is not None:
+                cfg.data.max_scans = max_scans
+            run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite,
+                             data_options=reader)
+        if odometry is not None:
+            from panomap.odometry.run import odometry_dataset
 
-        dataset = odometry_dataset(run.root, data, run.config, odometry, sequence, dataloader,
-                                   reader, progress=not quiet, reuse=resume)
-    live = None
-    if view:
-        from panomap.viz.viewer.live import keep_serving, start_live_view
+            dataset = odometry_dataset(run.root, data, run.config, odometry, sequence, dataloader,
+                                       reader, progress=not quiet, reuse=resume)
+        live = None
+        if view:
+            from panomap.viz.viewer.live import keep_serving, start_live_view
 
-        live = start_live_view(run.config, f"panomap map: {run.root.resolve().name} (live)",
-                               view_every, host, port)
-    summary = run.train(dataset, device=device, resume=resume, progress=not quiet,
-                        callbacks=(live,) if live else ())
-    if live is not None:
-        summary["viewer"] = live.summary()
-        run.write_json(run.map_summary, summary)
+            live = start_live_view(run.config, f"panomap map: {run.root.resolve().name} (live)",
+                                   view_every, host, port)
+        summary = run.train(dataset, device=device, resume=resume, force=force,
+                            progress=not quiet, callbacks=(live,) if live else ())
+        if live is not None:
+            summary["viewer"] = live.summary()
+            run.write_json(run.map_summary, summary)
     _print_summary(run.root, summary)
     if live is not None:
         keep_serving(live)

@@ -27,13 +27,13 @@ def _default_cache(cars: str) -> Path:
 @prior_app.command("train")
 def prior_train(
     out: Annotated[Path, typer.Option(
-        "--out", "-o", help="Where to write the prior, e.g. my_car.pt (use it with --set "
+        "--out", "-o", help="Where to write the prior, e.g. my_car.safetensors (use it with --set "
         "instance.prior_path=FILE; the shipped prior is never written over by default).")],
     cars: Annotated[str | None, typer.Option(
         "--cars", help="'synthetic' or a ShapeNetCore car folder (default: prior.cars).")
     ] = None,
     resume: Annotated[bool, typer.Option(
-        "--resume", help="Continue from OUT's .resume.pt file.")] = False,
+        "--resume", help="Continue from OUT's .resume.safetensors file.")] = False,
     cache: Annotated[Path | None, typer.Option(
         "--cache", help="SDF sample cache folder (default ~/.cache/panomap/sdf/<cars>).")
     ] = None,

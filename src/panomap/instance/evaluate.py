@@ -10,6 +10,7 @@ the car's box. Metrics are both Chamfer definitions and F-scores at 0.05 m and 0
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,8 +20,9 @@ from panomap.errors import DataError
 from panomap.eval.metrics import metrics_from_distances, nearest_distances
 from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisson_mesh, siren_mesh
 from panomap.instance.box import CarBox
+from panomap.instance.instances_json import read_completed, read_truth
 from panomap.instance.panoptic import inside_car
-from panomap.io.atomic import atomic_write_text
+from panomap.io.atomic import atomic_write, atomic_write_text
 from panomap.mesh.sample import load_mesh, sample_mesh_points
 from panomap.viz.cars import render_comparison
 
@@ -38,23 +40,22 @@ class EvalSettings:
     render: bool = False  # RUN/instances/compare/<id>.png per car
 
 
-def _read_json(path: Path):
-    if not path.is_file():
-        raise DataError(f"{path}: does not exist.")
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError:
-        raise DataError(f"{path}: is not valid JSON.") from None
-
-
 def _read_observed(path: Path) -> dict[str, np.ndarray]:
     """A car's points and sensor origins as written by ``panomap instances``."""
     if not path.is_file():
         raise DataError(f"{path}: does not exist (run 'panomap instances' first).")
-    with np.load(path) as npz:
-        if not {"points", "origins"} <= set(npz.files):
-            raise DataError(f"{path}: lacks the 'points' and 'origins' arrays.")
-        return {k: npz[k].astype(np.float64) for k in ("points", "origins")}
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if not {"points", "origins"} <= set(npz.files):
+                raise DataError(f"{path}: lacks the 'points' and 'origins' arrays.")
+            out = {k: npz[k].astype(np.float64) for k in ("points", "origins")}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:  # truncated or foreign
+        raise DataError(f"{path}: cannot be read as a .npz file ({err.__class__.__name__}).") \
+            from None
+    if out["points"].ndim != 2 or out["points"].shape[1:] != (3,) or \
+            out["origins"].shape != out["points"].shape:
+        raise DataError(f"{path}: 'points' and 'origins' must be two (N, 3) arrays.")
+    return out
 
 
 def _scene_crop(run_dir: Path, box: CarBox, cache: dict):
@@ -114,8 +115,9 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
     from tqdm import tqdm
 
     run_dir, gt_dir = Path(run_dir), Path(gt_dir)
-    done = _read_json(run_dir / "instances" / "instances.json")
-    truth = {g["instance_id"]: g for g in _read_json(gt_dir / "instances.json")}
+    # Both files are checked field by field; their ids and mesh names cannot leave their folder.
+    done = read_completed(run_dir / "instances" / "instances.json")
+    truth = read_truth(gt_dir / "instances.json")
     cars, cache = [], {}
     for rec in tqdm(done["cars"], desc="eval cars", unit="car", disable=not progress):
         iid = rec["instance_id"]
@@ -123,7 +125,7 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
             continue
         obs = _read_observed(run_dir / "instances" / "observed" / f"{iid}.npz")
         box = CarBox(np.array(rec["center_m"]), np.array(rec["size_m"]), rec["yaw_rad"])
-        gt_mesh = load_mesh(gt_dir / truth[iid]["mesh"])
+        gt_mesh = load_mesh(truth[iid]["mesh_path"])
         gt_pts = sample_mesh_points(gt_mesh, cfg.num_points, seed=0)
         row = {"instance_id": iid, "num_points": rec["num_points"],
                "car_type": truth[iid].get("car_type"), "methods": {}}
@@ -133,8 +135,7 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
             row["methods"][method] = _metrics(meshes[method], gt_pts, cfg)
             if meshes[method] is not None and method not in ("prior", "scene", "chosen"):
                 out = run_dir / "instances" / "baselines" / method / f"{iid}.ply"
-                out.parent.mkdir(parents=True, exist_ok=True)
-                meshes[method].export(out)
+                atomic_write(out, lambda tmp, m=meshes[method]: m.export(tmp, file_type="ply"))
         if cfg.render:
             render_comparison(run_dir / "instances" / "compare" / f"{iid}.png", box,
                               obs["points"], gt_mesh, meshes, row["methods"])

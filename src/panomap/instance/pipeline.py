@@ -24,7 +24,7 @@ from panomap.errors import DataError
 from panomap.instance.extract import BoxLimits, CarObservation, extract_instances
 from panomap.instance.fit import FitSettings, fit_car
 from panomap.instance.panoptic import CAR_TRAIN_ID, face_labels, merge_cars, write_panoptic_ply
-from panomap.io.atomic import atomic_write_text
+from panomap.io.atomic import atomic_write, atomic_write_text
 
 
 @dataclass
@@ -37,13 +37,14 @@ class InstanceSummary:
 
 
 def resolve_prior(path: str | Path) -> Path:
-    """The prior as given; the default ``priors/car.pt`` falls back to the packaged one when run
-    outside the repository (so an installed panomap finds its shipped prior)."""
+    """The prior as given; the default ``priors/car.safetensors`` (or the old default
+    ``priors/car.pt``) falls back to the packaged one when run outside the repository, so an
+    installed panomap finds its shipped prior."""
     p = Path(path)
     if p.is_file():
         return p
-    shipped = Path(__file__).resolve().parent.parent / "priors" / "car.pt"
-    if p == Path("priors/car.pt") and shipped.is_file():
+    shipped = Path(__file__).resolve().parent.parent / "priors" / "car.safetensors"
+    if p in (Path("priors/car.safetensors"), Path("priors/car.pt")) and shipped.is_file():
         return shipped
     raise DataError(f"{path}: prior file does not exist (train one with 'panomap prior train').")
 
@@ -94,9 +95,10 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
     records, items, failed = [], [], []
     (out_dir / "observed").mkdir(parents=True, exist_ok=True)
     for car in tqdm(cars, desc="cars", unit="car", disable=not progress):
-        np.savez_compressed(out_dir / "observed" / f"{car.instance_id}.npz",
-                            points=car.points.astype(np.float32),
-                            origins=car.origins.astype(np.float32))
+        atomic_write(out_dir / "observed" / f"{car.instance_id}.npz",
+                     lambda tmp, car=car: np.savez_compressed(
+                         tmp, points=car.points.astype(np.float32),
+                         origins=car.origins.astype(np.float32)), ".npz")
         result = fit_car(prior, car.box, car.points, car.origins, settings)
         if result is None:
             failed.append(car.instance_id)

@@ -17,7 +17,9 @@ import torch
 from torch import nn
 
 from panomap.errors import ConfigError, DataError
-from panomap.io.atomic import atomic_write
+from panomap.io import tensorfile
+
+PRIOR_KIND = "panomap-car-prior-2"
 
 
 @dataclass(frozen=True)
@@ -89,35 +91,55 @@ class CarPrior:
         return self.decoder.arch
 
     def save(self, path: Path) -> None:
-        """Write atomically (temp file, then os.replace): a crash keeps the previous file."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        """Write atomically (temp file, fsync, os.replace): a crash keeps the previous file.
+
+        The file is safetensors with a JSON header (:mod:`panomap.io.tensorfile`), so loading a
+        prior from someone else never runs code from it."""
         state = {k: v.detach().to(torch.float32).cpu() for k, v in
                  self.decoder.state_dict().items()}
-        blob = {"format": "panomap-car-prior-1", "arch": asdict(self.arch), "decoder": state,
-                "latents": self.latents.detach().cpu().float(), "names": self.names,
+        blob = {"arch": asdict(self.arch), "decoder": state,
+                "latents": self.latents.detach().cpu().float(), "names": list(self.names),
                 "info": self.info}
-        atomic_write(path, lambda tmp: torch.save(blob, tmp))
+        tensorfile.save(Path(path), blob, PRIOR_KIND)
 
     @classmethod
     def load(cls, path: Path, device: torch.device | str = "cpu") -> CarPrior:
+        """Read a prior, checking every part's shape and dtype against its architecture first."""
         path = Path(path)
         if not path.is_file():
-            raise DataError(f"{path}: prior file does not exist (train one with "
-                            "'panomap prior train').")
+            legacy = path.with_suffix(".pt")
+            if path.suffix != ".pt" and legacy.is_file():
+                path = legacy  # names the old file in the error below
+            else:
+                raise DataError(f"{path}: prior file does not exist (train one with "
+                                "'panomap prior train').")
+        blob = tensorfile.load(path, PRIOR_KIND,
+                               f"convert it once with 'panomap convert-legacy {path}'")
+        return cls.from_blob(blob, path, device)
+
+    @classmethod
+    def from_blob(cls, blob: dict, path: Path, device: torch.device | str = "cpu") -> CarPrior:
+        damaged = DataError(f"{path}: is a damaged panomap car prior file (missing parts, or "
+                            "parts whose shape or dtype do not fit its architecture).")
         try:
-            blob = torch.load(path, map_location=device, weights_only=True)
-        except Exception as err:  # torch raises several types for corrupt files
-            raise DataError(
-                f"{path}: is not a readable prior ({err.__class__.__name__})."
-            ) from None
-        if not isinstance(blob, dict) or blob.get("format") != "panomap-car-prior-1":
-            raise DataError(f"{path}: is not a panomap car prior file.")
-        try:
-            decoder = SdfDecoder(PriorArch(**blob["arch"])).to(device)
-            decoder.load_state_dict(blob["decoder"])
-            latents, names, info = blob["latents"].to(device), list(blob["names"]), blob["info"]
-        except (KeyError, TypeError, RuntimeError, ConfigError):  # missing or mismatched parts
-            raise DataError(f"{path}: is a damaged panomap car prior file.") from None
-        decoder.eval()
-        return cls(decoder, latents, names, dict(info))
+            arch = PriorArch(**blob["arch"])
+            with torch.device("meta"):  # shapes only: a hostile arch cannot allocate memory
+                want = SdfDecoder(arch).state_dict()
+            got, latents = blob["decoder"], blob["latents"]
+            names, info = list(blob["names"]), dict(blob["info"])
+            ok = (isinstance(got, dict) and set(got) == set(want)
+                  and all(isinstance(got[k], torch.Tensor) and got[k].dtype == torch.float32
+                          and got[k].shape == v.shape for k, v in want.items())
+                  and isinstance(latents, torch.Tensor) and latents.dtype == torch.float32
+                  and latents.shape == (len(names), arch.latent_dim)
+                  and all(isinstance(n, str) for n in names)
+                  and bool(torch.isfinite(latents).all())
+                  and all(bool(torch.isfinite(t).all()) for t in got.values()))
+        except (KeyError, TypeError, ValueError, RuntimeError, ConfigError):
+            raise damaged from None
+        if not ok:
+            raise damaged
+        decoder = SdfDecoder(arch)
+        decoder.load_state_dict(got)
+        decoder.to(device).eval()
+        return cls(decoder, latents.to(device), names, info)

@@ -85,7 +85,9 @@ def _save_atomic(path: Path, samples: np.ndarray) -> None:
 def _cached(path: Path, count: int) -> bool:
     """Whether ``path`` already holds ``count`` samples; an unreadable file is made again."""
     try:
-        return path.is_file() and np.load(path, mmap_mode="r").shape == (count, 4)
+        if not path.is_file():
+            return False
+        return np.load(path, mmap_mode="r", allow_pickle=False).shape == (count, 4)
     except (ValueError, OSError):
         return False
 
@@ -115,4 +117,5 @@ def build_cache(shapes: Iterable[tuple[str, object]], cache_dir: Path, count: in
 def load_cache(paths: list[Path]) -> np.ndarray:
     """All cached samples stacked into one (num_shapes, count, 4) float32 array."""
     # The cached files are float32 already: no second full-size copy.
-    return np.stack([np.load(p) for p in paths]).astype(np.float32, copy=False)
+    arrays = [np.load(p, allow_pickle=False) for p in paths]
+    return np.stack(arrays).astype(np.float32, copy=False)

@@ -17,9 +17,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from panomap.errors import ConfigError
+from panomap.errors import ConfigError, DataError
 from panomap.instance.prior import CarPrior, PriorArch, SdfDecoder, clamped_l1, latent_penalty
-from panomap.io.atomic import atomic_write
+from panomap.io import tensorfile
+
+RESUME_KIND = "panomap-prior-resume-2"
 
 
 @dataclass
@@ -39,7 +41,7 @@ class PriorTraining:
 
 def resume_path(out: Path) -> Path:
     """Where the optimiser state of a run writing ``out`` is kept (not part of the prior)."""
-    return Path(out).with_name(Path(out).stem + ".resume.pt")
+    return Path(out).with_name(Path(out).stem + ".resume.safetensors")
 
 
 def _progress(epoch: int, elapsed_s: float, cfg: PriorTraining) -> float:
@@ -84,7 +86,7 @@ def _save(out, decoder, latents, names, opt, epoch, history, gen, cfg, elapsed_s
     state = {"optimizer": opt.state_dict(), "latents": latents.detach().clone(), "epoch": epoch,
              "history": history, "rng": gen.get_state(), "decoder": decoder.state_dict(),
              "elapsed_s": elapsed_s}
-    atomic_write(resume_path(out), lambda tmp: torch.save(state, tmp))
+    tensorfile.save(resume_path(out), state, RESUME_KIND)
 
 
 def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTraining,
@@ -101,20 +103,27 @@ def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTrai
                             {"params": [latents], "lr": cfg.latent_lr}])
     start, history, done_s = 0, [], 0.0
     if resume and resume_path(out).is_file():
-        state = torch.load(resume_path(out), weights_only=False)
+        path = resume_path(out)
+        state = tensorfile.load(path, RESUME_KIND, f"convert it once with 'panomap "
+                                f"convert-legacy {path}', or train without --resume")
         try:
             decoder.load_state_dict(state["decoder"])
             with torch.no_grad():
                 latents.copy_(state["latents"])
         except RuntimeError:  # tensor shapes differ: another architecture or shape count
             raise ConfigError(
-                f"{resume_path(out)}: was written for another architecture or number of shapes; "
+                f"{path}: was written for another architecture or number of shapes; "
                 "resume with the same settings or train without --resume."
             ) from None
-        opt.load_state_dict(state["optimizer"])
-        start, history = int(state["epoch"]), list(state["history"])
-        gen.set_state(state["rng"])
-        done_s = float(state.get("elapsed_s", 0.0))
+        except (KeyError, TypeError):
+            raise DataError(f"{path}: is a damaged prior resume file.") from None
+        try:
+            opt.load_state_dict(state["optimizer"])
+            start, history = int(state["epoch"]), [float(v) for v in state["history"]]
+            gen.set_state(state["rng"])
+            done_s = float(state.get("elapsed_s", 0.0))
+        except (KeyError, TypeError, ValueError, RuntimeError):
+            raise DataError(f"{path}: is a damaged prior resume file.") from None
     began = last_save = time.monotonic()
     bar = tqdm(range(start, cfg.epochs), desc="prior", unit="epoch", disable=not progress,
                initial=start, total=cfg.epochs)

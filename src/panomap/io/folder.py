@@ -19,7 +19,7 @@ from typing import ClassVar
 import numpy as np
 
 from panomap.errors import DataError
-from panomap.io import checks
+from panomap.io import checks, declared_size
 from panomap.io.atomic import atomic_write
 from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
@@ -44,6 +44,8 @@ def _scan_dir(root: Path) -> Path:
 def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     from plyfile import PlyData
 
+    declared_size.check_ply(path)  # a header claiming 10^12 points must not size the buffers
+
     try:
         vertex = PlyData.read(str(path))["vertex"].data
     except Exception as err:  # plyfile raises several types for truncated or foreign files
@@ -66,7 +68,11 @@ def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np
 def _read_pcd(path: Path) -> tuple[np.ndarray, np.ndarray]:
     import open3d as o3d
 
-    cloud = o3d.t.io.read_point_cloud(str(path))
+    declared_size.check_pcd(path)  # a header claiming 10^12 points must not size the buffers
+    try:
+        cloud = o3d.t.io.read_point_cloud(str(path))
+    except RuntimeError:  # Open3D raises for a header field type it does not know
+        raise DataError(f"{path}: is not a readable PCD point cloud (bad header).") from None
     if "positions" not in cloud.point:
         raise DataError(f"{path}: is not a readable PCD point cloud.")
     points = cloud.point.positions.numpy().astype(np.float32).reshape(-1, 3)

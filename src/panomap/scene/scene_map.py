@@ -12,7 +12,15 @@ import numpy as np
 import torch
 
 from panomap.config import ModelConfig
-from panomap.scene.checkpoint import SCENE_MODEL_NAME, load_torch, load_weights
+from panomap.errors import DataError
+from panomap.scene.checkpoint import (
+    SCENE_MODEL_NAME,
+    check_normalizer,
+    check_points_state,
+    load_state,
+    load_weights,
+    restoring,
+)
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer
 
@@ -40,7 +48,7 @@ class SceneMap:
 
     @classmethod
     def load(cls, run_dir: str | Path, device: torch.device | str | None = None) -> SceneMap:
-        """Load ``RUN/scene_model.pt``; the device defaults to the CPU (no CUDA call).
+        """Load ``RUN/scene_model.safetensors``; the device defaults to the CPU (no CUDA call).
 
         A tiled run (``RUN/tiles.json``) gives a :class:`panomap.tiles.tiled_map.TiledSceneMap`
         instead, which answers the same queries with the tiles blended into one field.
@@ -52,16 +60,23 @@ class SceneMap:
 
             return TiledSceneMap.load(run_dir, device)
         path = Path(run_dir) / SCENE_MODEL_NAME
-        blob = load_torch(path, ("model_config", "state_dict", "normalizer", "map_xyz_m",
+        blob = load_state(path, ("model_config", "state_dict", "normalizer", "map_xyz_m",
                                  "map_train_ids"))
-        cfg = ModelConfig.model_validate(blob["model_config"])
-        normalizer = Normalizer.from_state_dict(blob["normalizer"])
+        with restoring(path):
+            cfg = ModelConfig.model_validate(blob["model_config"])
+            normalizer = check_normalizer(Normalizer.from_state_dict(blob["normalizer"]), path)
+            xyz, ids = np.asarray(blob["map_xyz_m"]), np.asarray(blob["map_train_ids"])
+        check_points_state({"xyz": xyz, "label": ids}, path)
+        if xyz.dtype.kind != "f" or ids.dtype.kind not in "ui":
+            raise DataError(f"{path}: its map points or labels have the wrong dtype.")
+        stats = blob.get("stats", {})
+        if not isinstance(stats, dict) or not all(
+                isinstance(stats.get(k, 0), int) for k in ("replay_bytes", "optimizer_bytes")):
+            raise DataError(f"{path}: its training summary ('stats') is not a panomap one.")
         model = SceneModel(cfg, normalizer.half_extent_m)
         load_weights(model, blob["state_dict"], path)
         dev = torch.device(device) if device is not None else None
-        xyz, ids = (np.asarray(blob[k]) for k in ("map_xyz_m", "map_train_ids"))
-        return cls(model, normalizer, xyz, ids, device=dev,
-                   stats=blob.get("stats"))
+        return cls(model, normalizer, xyz, ids, device=dev, stats=stats)
 
     @property
     def bounds_min_m(self) -> np.ndarray:

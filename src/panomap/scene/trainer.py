@@ -22,14 +22,19 @@ from panomap.io.preprocess import keyframe_indices
 from panomap.io.voxels import voxel_keys
 from panomap.scene.checkpoint import (
     CHECKPOINT_NAME,
-    atomic_torch_save,
-    load_torch,
+    check_normalizer,
+    check_points_state,
+    check_same_config,
+    load_state,
     load_weights,
+    restoring,
     save_scene_model,
+    save_state,
 )
 from panomap.scene.losses import scene_loss
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
+from panomap.scene.replay import FIELDS as REPLAY_FIELDS
 from panomap.scene.replay import ReplayMemory
 from panomap.scene.sampling import Pool, Sampler
 from panomap.scene.stream import iter_keyframes
@@ -179,31 +184,45 @@ class Trainer:
         if self.device.type == "cuda":
             rng["cuda"] = torch.cuda.get_rng_state(self.device)
         state = {
-            "format": 1, "config": self.cfg.model_dump(mode="json"),
+            "format": 2, "config": self.cfg.model_dump(mode="json"),
             "model": self.model.state_dict(), "optimizer": self.opt.state_dict(),
             "normalizer": self.norm.state_dict(), "memory": self.memory.state_dict(),
             "next_keyframe": self.next_keyframe, "final_done": self.final_done,
             "stats": self.stats, "rng": rng,
         }
         path = self.run_dir / CHECKPOINT_NAME
-        atomic_torch_save(state, path)
+        save_state(state, path)
         return path
 
-    def load_checkpoint(self, path: Path) -> None:
-        state = load_torch(path, ("model", "optimizer", "normalizer", "memory", "next_keyframe",
-                                  "final_done", "stats", "rng"))
-        self.norm = Normalizer.from_state_dict(state["normalizer"])
-        self.sampler.norm = self.norm
-        load_weights(self.model, state["model"], path)
-        self.opt.load_state_dict(state["optimizer"])
-        self.memory.load_state_dict(state["memory"])
-        self.next_keyframe = int(state["next_keyframe"])
-        self.final_done = int(state["final_done"])
-        self.stats = state["stats"]
-        self.rng.bit_generator.state = state["rng"]["numpy"]
-        torch.set_rng_state(state["rng"]["torch"])
-        if self.device.type == "cuda" and "cuda" in state["rng"]:
-            torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
+    def load_checkpoint(self, path: Path, force: bool = False) -> None:
+        """Continue from ``path``; refuses (unless ``force``) when this trainer's config differs
+        from the one the checkpoint was trained with."""
+        state = load_state(path, ("config", "model", "optimizer", "normalizer", "memory",
+                                  "next_keyframe", "final_done", "stats", "rng"))
+        with restoring(path):  # a damaged state is one sentence, not a traceback
+            if not force:
+                check_same_config(state["config"], self.cfg.model_dump(mode="json"), path)
+            norm = check_normalizer(Normalizer.from_state_dict(state["normalizer"]), path)
+            # The per-point fields (the memory's other entries, e.g. origins, have their own rows).
+            check_points_state({k: state["memory"][k] for k in REPLAY_FIELDS}, path)
+            if set(state["stats"]) != set(self.stats) or min(
+                    int(state["next_keyframe"]), int(state["final_done"])) < 0:
+                raise KeyError("stats")
+            torch_rng = state["rng"]["torch"]
+            if not isinstance(torch_rng, torch.Tensor) or torch_rng.dtype != torch.uint8:
+                raise TypeError("rng")
+            self.norm = norm
+            self.sampler.norm = self.norm
+            load_weights(self.model, state["model"], path)
+            self.opt.load_state_dict(state["optimizer"])
+            self.memory.load_state_dict(state["memory"])
+            self.next_keyframe = int(state["next_keyframe"])
+            self.final_done = int(state["final_done"])
+            self.stats = state["stats"]
+            self.rng.bit_generator.state = state["rng"]["numpy"]
+            torch.set_rng_state(state["rng"]["torch"])
+            if self.device.type == "cuda" and "cuda" in state["rng"]:
+                torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
 
     def export_points(self) -> tuple[np.ndarray, np.ndarray]:
         """The map points the query map keeps for the mesher's mask and nearest-label colours:

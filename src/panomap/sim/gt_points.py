@@ -97,7 +97,8 @@ class VoxelAccumulator:
         for f in sorted(self.spill_dir.glob("*.npy")):
             by_tile.setdefault(f.stem.split("_p")[0], []).append(f)
         for tile in sorted(by_tile):
-            rows = np.concatenate([np.load(f) for f in by_tile[tile]])  # part order = scan order
+            # part order = scan order
+            rows = np.concatenate([np.load(f, allow_pickle=False) for f in by_tile[tile]])
             _, first = np.unique(rows["key"], return_index=True)
             yield _vertices(rows[first])
 

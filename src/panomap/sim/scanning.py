@@ -21,7 +21,7 @@ from panomap.sim.movers import MovingCar, Pedestrian, movers_meshes
 def _load_checkpoint(path: Path, tag: str, acc: VoxelAccumulator) -> tuple[int, np.ndarray]:
     if not path.is_file():
         return 0, np.zeros(1 << 16, np.int64)
-    with np.load(path) as z:
+    with np.load(path, allow_pickle=False) as z:
         if str(z["tag"]) != tag:
             return 0, np.zeros(1 << 16, np.int64)
         acc.restore(z["rows"], int(z["parts"]))

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.instance.box import CarBox
+from panomap.io.atomic import atomic_write
 from panomap.viz.render import decimate
 
 
@@ -58,6 +59,6 @@ def render_comparison(out_png: Path, box: CarBox, points: np.ndarray, truth,
     fig.tight_layout()
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=90)
+    atomic_write(out_png, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
     plt.close(fig)
     return out_png

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.errors import DataError
+from panomap.io.atomic import atomic_write
 
 
 def read_labelled_mesh(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -66,6 +67,6 @@ def write_preview(out: Path, png: Path | None = None, dpi: int = 110, margin_m: 
     ax.set_title(f"{out.name}: ground truth and trajectory ({len(poses)} scans)")
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=dpi)
+    atomic_write(png, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
     plt.close(fig)
     return png

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from panomap.io.atomic import atomic_write
+
 Legend = list[tuple[str, np.ndarray]]  # (label, RGB uint8)
 
 
@@ -110,7 +112,8 @@ def save_png(fig, out_png: Path, dpi: int, colors: int = 96) -> Path:
     buf.seek(0)
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    Image.open(buf).convert("RGB").quantize(colors=colors).save(out_png, optimize=True)
+    image = Image.open(buf).convert("RGB").quantize(colors=colors)
+    atomic_write(out_png, lambda tmp: image.save(tmp, format="PNG", optimize=True))
     return out_png
 
 
