@@ -8,6 +8,7 @@ import pytest
 
 from panomap.baseline.siren import run_siren_baseline, sdf_network_bytes, siren_config
 from panomap.config import load_config, with_overrides
+from panomap.run import Run
 from panomap.scene import SceneMap
 
 
@@ -48,7 +49,8 @@ def test_siren_baseline_trains_meshes_scores_and_resumes(tiny_city, tmp_path):
     assert res["memory"]["map_bytes"] == sdf_network_bytes(scene.model) < scene.model_bytes
     assert res["paper"] is None or 0.0 <= res["paper"]["fscore"] <= 1.0
     assert "miou" in res["semantic"]
-    stamp = (out / "scene_model.pt").stat().st_mtime_ns
+    model_file = Run(out).scene_model
+    stamp = model_file.stat().st_mtime_ns
     again = run_siren_baseline(tiny_city, base, out, progress=False, resume=True)
-    assert (out / "scene_model.pt").stat().st_mtime_ns == stamp  # not trained again
+    assert model_file.stat().st_mtime_ns == stamp  # not trained again
     assert again["memory"] == res["memory"]
