@@ -24,7 +24,8 @@ def build(run_root: Path, sim: Path, cfg, odometry: bool) -> tuple:
     from panomap.odometry.run import odometry_dataset
     from panomap.run import Run
 
-    run = Run.open(run_root) if (run_root / "scene_model.pt").is_file() else None
+    run = Run.open(run_root)
+    run = run if run.scene_model.is_file() else None
     seconds = {}
     if run is None:
         # overwrite: a folder may hold the trajectory of a --poses-only run, which is reused.

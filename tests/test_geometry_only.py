@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from plyfile import PlyData
 from typer.testing import CliRunner
 
 from panomap.cli import app
 from panomap.mesh.colour import height_colors
+from panomap.mesh.ply import read_semantic_ply
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_io_rosbag_map import QUICK  # noqa: E402
@@ -42,11 +42,10 @@ def unlabelled_run(tiny_city, tmp_path_factory) -> Path:
 def test_mesh_of_unlabelled_map_is_coloured_by_height(unlabelled_run):
     out = cli("mesh", str(unlabelled_run))
     assert "height" in out
-    v = PlyData.read(str(unlabelled_run / "mesh" / "scene.ply"))["vertex"].data
-    assert len(v) > 0 and np.all(v["semantic"] == 0)
-    rgb = np.column_stack([v["red"], v["green"], v["blue"]])
-    z = np.asarray(v["z"], np.float64)
-    np.testing.assert_array_equal(rgb, height_colors(np.column_stack([v["x"], v["y"], z])))
+    mesh = read_semantic_ply(unlabelled_run / "mesh" / "scene.ply")
+    assert len(mesh["vertices"]) > 0 and np.all(mesh["semantic"] == 0)
+    rgb, z = mesh["colors"], np.asarray(mesh["vertices"], np.float64)[:, 2]
+    np.testing.assert_array_equal(rgb, height_colors(mesh["vertices"]))
     # The lowest and the highest vertices get different colours.
     assert not np.array_equal(rgb[np.argmin(z)], rgb[np.argmax(z)])
 
@@ -54,8 +53,7 @@ def test_mesh_of_unlabelled_map_is_coloured_by_height(unlabelled_run):
 def test_mesh_coloured_by_normal(unlabelled_run, tmp_path):
     out = cli("mesh", str(unlabelled_run), "--color-by", "normal")
     assert "normal" in out
-    v = PlyData.read(str(unlabelled_run / "mesh" / "scene.ply"))["vertex"].data
-    rgb = np.column_stack([v["red"], v["green"], v["blue"]]).astype(float)
+    rgb = read_semantic_ply(unlabelled_run / "mesh" / "scene.ply")["colors"].astype(float)
     n = rgb / 127.5 - 1.0
     # Each colour is a unit normal, to the rounding of 8-bit channels.
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=0.02)

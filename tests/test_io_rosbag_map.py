@@ -12,6 +12,7 @@ import yaml
 from typer.testing import CliRunner
 
 from panomap.cli import app
+from panomap.scene.checkpoint import SCENE_MODEL_NAME, load_state
 
 QUICK = {
     "data": {"max_scans": 3},
@@ -32,7 +33,7 @@ def cli(*argv: str) -> None:
 
 def map_run(data: Path, run: Path, cfg: Path, *extra: str) -> dict:
     cli("map", str(data), "--config", str(cfg), "--out", str(run), "-q", *extra)
-    blob = torch.load(run / "scene_model.pt", weights_only=False)
+    blob = load_state(run / SCENE_MODEL_NAME)
     for key in ("map_xyz_m", "map_train_ids"):
         blob[key] = np.asarray(blob[key])
     return blob

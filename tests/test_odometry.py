@@ -78,7 +78,7 @@ def test_map_with_kiss_icp_writes_kitti_and_tum_poses(unposed, tmp_path):
     assert res.exit_code == 0, res.output
     kitti = read_kitti_poses(run / "poses_kitti.txt")
     times, tum = read_tum_poses(run / "poses_tum.txt")
-    assert len(kitti) == 3 and (run / "scene_model.pt").is_file()
+    assert len(kitti) == 3 and (run / "scene_model.safetensors").is_file()
     np.testing.assert_allclose(tum, kitti, atol=1e-6)
     np.testing.assert_allclose(times, [0.0, 0.1, 0.2])
     np.testing.assert_array_equal(kitti[0], np.eye(4))  # no poses in the data: starts at I
