@@ -149,3 +149,16 @@ def test_the_library_never_unpickles_and_only_safe_loads_yaml():
     torch_loads = [str(p.relative_to(SRC)) for p in SRC.rglob("*.py")
                    if "torch.load(" in p.read_text()]
     assert torch_loads == ["legacy.py"]  # the one-time converter, with weights_only=True
+
+
+def test_a_safetensors_file_whose_header_length_ends_in_0x80_is_not_taken_for_a_pickle(tmp_path):
+    """Regression: a header length of 0x..80 made the file start with the pickle byte 0x80."""
+    for pad in range(300):  # some metadata length gives a header length with low byte 0x80
+        path = tmp_path / f"m{pad}.safetensors"
+        tensorfile.save(path, {"x": np.zeros(3, np.float32), "pad": "a" * pad}, "panomap-test")
+        if path.read_bytes()[:1] == b"\x80":
+            break
+    else:
+        raise AssertionError("no padding gave a header length ending in 0x80")
+    assert not tensorfile.is_legacy(path)
+    assert tensorfile.load(path, "panomap-test")["pad"] == "a" * pad

@@ -119,8 +119,13 @@ def is_legacy(path: Path) -> bool:
     """True for a file that starts like a pickle or a torch.save zip (the old format)."""
     try:
         with open(path, "rb") as fh:
-            head = fh.read(4)
+            head = fh.read(9)
     except OSError:
+        return False
+    # A safetensors file starts with its header's length (8 bytes, little endian) and then the
+    # JSON header's "{": a length whose low byte is 0x80 (1 file in 256) looks like a pickle's
+    # protocol byte, so the "{" decides.
+    if len(head) == 9 and head[8:9] == b"{":
         return False
     return any(head.startswith(m) for m in _PICKLE_MAGIC)
 
