@@ -36,10 +36,33 @@ def scratch():
 OUTCOMES: Counter = Counter()
 
 
+@contextmanager
+def address_space_cap(extra_bytes: int = 3 << 30):
+    """Cap this process's address space at its current size + ``extra_bytes`` while a fuzzed
+    file is read. Some mutated PCD files made a read grow the process past 24 GB, in the whole
+    suite only, until the OOM killer ended pytest (CI, 2026-12-16; root cause still open). The
+    cap turns such a read into an allocation failure, which the reader must still report as one
+    sentence, instead of taking the machine down."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    with open("/proc/self/statm") as fh:
+        size = int(fh.read().split()[0]) * resource.getpagesize()
+    cap = size + extra_bytes
+    if hard != resource.RLIM_INFINITY:
+        cap = min(cap, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
 def reads_or_names(read: Callable[[], object], path: Path) -> object | None:
     """``read()``'s result, or None when it raised a PanomapError that names ``path``."""
     try:
-        out = read()
+        with address_space_cap():
+            out = read()
         OUTCOMES[path.name, "read"] += 1
         return out
     except PanomapError as err:

@@ -36,7 +36,7 @@ def test_a_scan_header_declaring_more_points_than_the_file_holds(tmp_path, fmt, 
     raw = path.read_bytes()
     assert old in raw
     path.write_bytes(raw.replace(old, new))
-    with pytest.raises(DataError, match="header declares 900000000000 points"):
+    with pytest.raises(DataError, match="header declares .*900000000000"):
         read_scan_file(path)
 
 

@@ -41,25 +41,53 @@ def _too_many(path: Path, count: int, need: int) -> None:
                         "bytes can hold (truncated or damaged file).")
 
 
+def _bad_pcd_header(path: Path, what: str) -> DataError:
+    return DataError(f"{path}: its PCD header {what} (truncated or damaged file).")
+
+
 def check_pcd(path: Path) -> None:
-    """A PCD's POINTS (or WIDTH x HEIGHT) against its size; anything unparsable is left to the
-    reader, which reports it."""
+    """A PCD's POINTS (or WIDTH x HEIGHT) against its size. A header whose numbers do not parse
+    as positive integers is refused here rather than handed to Open3D, which sizes its buffers
+    from whatever it makes of them (a mutated header made it allocate 24 GB in the fuzz tests);
+    so is a compressed block whose declared sizes do not fit the header or the file."""
     fields = {p[0].upper(): p[1:] for p in _header(path, b"DATA") if p}
     try:
-        count = max(int(fields.get("POINTS", ["0"])[0]),
-                    int(fields.get("WIDTH", ["0"])[0]) * int(fields.get("HEIGHT", ["1"])[0]))
+        width = int(fields.get("WIDTH", ["1"])[0])
+        height = int(fields.get("HEIGHT", ["1"])[0])
+        count = int(fields.get("POINTS", [str(width * height)])[0])
         sizes = [int(s) for s in fields.get("SIZE", ["4"])]
         counts = [int(c) for c in fields.get("COUNT", ["1"] * len(sizes))]
         data = fields.get("DATA", ["ascii"])[0].lower()
     except (KeyError, ValueError, IndexError):
-        return
-    per_point = sum(s * c for s, c in zip(sizes, counts, strict=False)) or 1
+        raise _bad_pcd_header(path, "has a count or size that is not a whole number") from None
+    if min([width, height, count + 1, *sizes, *counts]) < 1 or len(counts) != len(sizes):
+        raise _bad_pcd_header(path, "has a negative, zero or mismatched count or size")
+    if width * height != count:
+        raise _bad_pcd_header(path, f"declares {count} points but WIDTH x HEIGHT = "
+                                    f"{width * height}")
+    per_point = sum(s * c for s, c in zip(sizes, counts, strict=True))
     if data == "binary":
         _too_many(path, count, count * per_point)
     elif data == "binary_compressed":
         _too_many(path, count, count * per_point // _COMPRESSION)
+        _check_compressed_block(path, count * per_point)
     else:  # ascii: at least one character and one separator per value
         _too_many(path, count, count * 2 * max(len(sizes), 1))
+
+
+def _check_compressed_block(path: Path, raw_bytes: int) -> None:
+    """The two uint32 after the header: compressed and uncompressed size of the data block."""
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 16)
+    end = head.find(b"\nDATA")
+    end = head.find(b"\n", end + 1) if end >= 0 else -1
+    if end < 0 or len(head) < end + 9:
+        raise _bad_pcd_header(path, "ends before its compressed data block")
+    compressed = int.from_bytes(head[end + 1:end + 5], "little")
+    uncompressed = int.from_bytes(head[end + 5:end + 9], "little")
+    if uncompressed != raw_bytes or compressed > path.stat().st_size:
+        raise _bad_pcd_header(path, f"has a compressed block of {compressed} -> {uncompressed} "
+                                    f"bytes for {raw_bytes} bytes of points")
 
 
 def check_ply(path: Path) -> None:
