@@ -41,7 +41,9 @@ def test_short_trained_prior_reconstructs_a_training_car(samples, tmp_path) -> N
     assert hist[-1] < 0.2 * hist[0]
     cars = [normalise_mesh(mesh)[0] for _, mesh in shapes]
     surface = sample_mesh_points(cars[0], 1500, seed=3)
-    z, _ = fit_latent(prior, surface, None, FitSettings(iterations=60, learning_rate=1e-2))
+    # The latent alone: this test is about the prior, not the box's pose correction.
+    fit = FitSettings(iterations=60, learning_rate=1e-2, refine_pose=False)
+    z, _, _ = fit_latent(prior, surface, None, fit)
     mesh = latent_mesh(prior, z, 40)
     assert mesh is not None and mesh.volume > 0  # outward-facing faces
     pred = sample_mesh_points(mesh, 10000)
