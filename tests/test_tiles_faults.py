@@ -32,7 +32,7 @@ def die_once_mid_tile(job: TileJob) -> dict:
         marker.touch()
 
         def kill_when_checkpointed() -> None:
-            while not (Path(job.tile_dir) / "checkpoint.pt").exists():
+            while not (Path(job.tile_dir) / "checkpoint.safetensors").exists():
                 time.sleep(0.02)
             os.kill(os.getpid(), signal.SIGKILL)
 
@@ -76,7 +76,7 @@ def test_a_job_killed_with_sigkill_resumes_without_retraining_finished_tiles(tin
     assert proc.poll() is None, "the job ended before it could be killed; make it longer"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    model = store / BORDER_TILES[0] / "scene_model.pt"
+    model = store / BORDER_TILES[0] / "scene_model.safetensors"
     stamp = model.stat().st_mtime_ns
     assert not read_index(run).tiles[BORDER_TILES[1]].done
     cli("map", tiny_city, "--out", run, "--resume", "-q")
@@ -85,7 +85,8 @@ def test_a_job_killed_with_sigkill_resumes_without_retraining_finished_tiles(tin
     assert list(s["per_tile"]) == [BORDER_TILES[1]]
     assert model.stat().st_mtime_ns == stamp  # the finished tile was not touched
     assert all(read_index(run).tiles[t].done for t in BORDER_TILES)
-    assert not (run / "tiles").exists() and (store / BORDER_TILES[1] / "scene_model.pt").is_file()
+    assert not (run / "tiles").exists()
+    assert (store / BORDER_TILES[1] / "scene_model.safetensors").is_file()
 
 
 def test_workers_without_ray_is_one_sentence_naming_the_extra(tmp_path, monkeypatch, capsys):

@@ -62,7 +62,7 @@ def test_the_index_describes_two_trained_tiles(two_tiles):
     assert set(live) == set(BORDER_TILES)
     for tid, e in live.items():
         assert e.done and e.keyframes == [0, 3, 6, 9]
-        assert (index.tile_dir(two_tiles, tid) / "scene_model.pt").is_file()
+        assert (index.tile_dir(two_tiles, tid) / "scene_model.safetensors").is_file()
         assert e.box_max_m[0] - e.box_min_m[0] == 40 + 2 * 10  # core + overlap on both sides
     assert index.tiles["x0_y0"].core_min_m == (0.0, -20.0)
     assert index.grid == {"size_m": 40.0, "overlap_m": 10.0, "origin_m": [0.0, -20.0]}

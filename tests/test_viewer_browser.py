@@ -202,5 +202,5 @@ def test_map_view_shows_the_map_growing(browser, tiny_city, viewer_run, tmp_path
     viewer = json.loads((run / "map_summary.json").read_text())["viewer"]
     kfs = [r["keyframe"] for r in viewer["log"]]
     assert kfs[0] == 1 and kfs == sorted(kfs) and viewer["refreshes"] == len(kfs)
-    assert (run / "loss.png").is_file() and (run / "scene_model.pt").is_file()
+    assert (run / "loss.png").is_file() and (run / "scene_model.safetensors").is_file()
     assert Path(run / "loss.json").is_file()

@@ -187,5 +187,5 @@ class TiledSceneMap:
 
     @property
     def file_bytes(self) -> int:
-        """Bytes of every tile's scene_model.pt (models plus their replay points)."""
+        """Bytes of every tile's scene_model.safetensors (models plus their replay points)."""
         return sum(self._model_path(t).stat().st_size for t in self.tids)

@@ -6,7 +6,8 @@ untiled ones) and cropped to the box by the trainer's own out-of-bounds filter. 
 needs is in :class:`TileJob` (plain values), so the same function runs in this process or as a
 Ray task on another machine that sees the same files.
 
-A tile folder holds the trainer's ``checkpoint.pt`` and ``scene_model.pt`` and, last, ``tile.json``
+A tile folder holds the trainer's ``checkpoint.safetensors`` and ``scene_model.safetensors``
+and, last, ``tile.json``
 (how many keyframes the exported model has seen). A job started on a folder with a checkpoint
 continues from it: a retried Ray task resumes mid-tile, and keyframes that arrived later for a
 finished tile update its model with the same replay memory, then consolidate once more.
