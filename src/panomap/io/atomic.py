@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import shutil
 import signal
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +34,22 @@ def fsync_path(path: Path) -> None:
         os.close(fd)
 
 
+def _fsync_tree(path: Path) -> None:
+    """fsync a file, or every file and folder under a folder (a ROS 2 bag is a folder)."""
+    if path.is_dir():
+        for p in sorted(path.rglob("*")):
+            if p.is_file() or p.is_dir():
+                fsync_path(p)
+    fsync_path(path)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
 def _no_space(path: Path, err: OSError) -> DataError:
     why = "the disk is full" if err.errno == errno.ENOSPC else "the file-size limit was reached"
     if err.errno == errno.EDQUOT:
@@ -41,16 +58,25 @@ def _no_space(path: Path, err: OSError) -> DataError:
                      "is left unchanged.")
 
 
-def atomic_write(path: Path, write: Callable[[Path], object], suffix: str = "") -> Path:
+def atomic_write(path: Path, write: Callable[[Path], object], suffix: str = "",
+                 same_name: bool = False) -> Path:
     """Call ``write(tmp)``, fsync ``tmp``, move it onto ``path`` and fsync the folder.
 
     ``suffix`` ends the temp name, for writers that choose the format from it (``.npz`` for
-    numpy, ``.ply``/``.pcd`` for Open3D). The parent folder is created; a temp file left by a
-    failing writer is removed. Returns ``path``.
+    numpy, ``.ply``/``.pcd`` for Open3D). ``same_name`` puts the temp in a hidden sibling folder
+    under ``path``'s own name instead, for writers that record their file's name inside it (a
+    ROS 2 bag names its database after its folder). ``write`` may make a file or a folder. The
+    parent folder is created; a temp left by a failing writer is removed. Returns ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.tmp{suffix}")
+    if same_name:
+        scratch = path.with_name(f".{path.name}.tmp")
+        _remove(scratch)  # left by a killed writer
+        scratch.mkdir()
+        tmp = scratch / path.name
+    else:
+        scratch = tmp = path.with_name(f"{path.name}.tmp{suffix}")
     # A file-size limit (ulimit -f) would kill the process with SIGXFSZ before Python sees the
     # error; ignoring the signal turns it into EFBIG, which is reported below like a full disk.
     if hasattr(signal, "SIGXFSZ"):
@@ -58,7 +84,7 @@ def atomic_write(path: Path, write: Callable[[Path], object], suffix: str = "") 
             signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     try:
         write(tmp)
-        fsync_path(tmp)
+        _fsync_tree(tmp)
         os.replace(tmp, path)
         fsync_path(path.parent)
     except OSError as err:
@@ -66,7 +92,7 @@ def atomic_write(path: Path, write: Callable[[Path], object], suffix: str = "") 
             raise _no_space(path, err) from None
         raise
     finally:
-        tmp.unlink(missing_ok=True)
+        _remove(scratch)
     return path
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from panomap.errors import DataError
+from panomap.io.atomic import atomic_write
 from panomap.io.extras import require
 from panomap.io.pointcloud2 import encode_cloud
 
@@ -132,10 +133,22 @@ def write_recording(path: Path, scans: Iterable[Stamped], fmt: str | None = None
     if path.exists():
         raise DataError(f"{path}: exists already; panomap does not overwrite a recording.")
     frames = frames or Frames()
+    msgs = Messages(ros1=fmt == "ros1", mcap=fmt == "mcap")
+    # Written under a temp name and moved into place whole, so a killed convert never leaves a
+    # recording that reads as a shorter one; same_name: a ROS 2 bag names its database after
+    # its folder.
+    atomic_write(path, lambda tmp: _write_scans(RecordingWriter(tmp, fmt, msgs), msgs, scans,
+                                                frames, base_from_sensor, odom_topic,
+                                                cloud_topic),
+                 same_name=True)
+    return path
+
+
+def _write_scans(out: RecordingWriter, msgs: Messages, scans: Iterable[Stamped], frames: Frames,
+                 base_from_sensor: np.ndarray | None, odom_topic: str | None,
+                 cloud_topic: str) -> None:
     b_s = np.eye(4) if base_from_sensor is None else np.asarray(base_from_sensor, np.float64)
     s_b = np.linalg.inv(b_s)
-    msgs = Messages(ros1=fmt == "ros1", mcap=fmt == "mcap")
-    out = RecordingWriter(path, fmt, msgs)
     try:
         static_written = False
         for s in scans:
@@ -157,7 +170,6 @@ def write_recording(path: Path, scans: Iterable[Stamped], fmt: str | None = None
                       msgs.cloud(s, frames.sensor))
     finally:
         out.close()
-    return path
 
 
 class RecordingWriter:
