@@ -223,6 +223,20 @@ class InstanceConfig(Section):
     max_fit_residual_m: float = Field(
         0.08, gt=0.0, description="A completion farther than this (mean distance of the car's "
         "points to it) is not pasted: the scene's own faces stay, tagged with the car's id.")
+    ground_radius_m: float = Field(3.5, gt=0.0, description="Ground points this near a car "
+                                   "give its box's floor.")
+    free_space_per_point: int = Field(1, ge=1, description="Free-space samples per hit's ray.")
+    free_space_range_m: tuple[float, float] = Field(
+        (0.1, 1.5), description="Their distances before the hit along the ray (min, max).")
+    fit_pose_learning_rate: float = Field(
+        3e-2, gt=0.0, description="Adam's step for the box's yaw (rad), shift and log-scale.")
+    fit_pose_weight: float = Field(
+        1e-3, ge=0.0, description="Weight of the pose penalty, in units of the mean |SDF| term.")
+    fit_yaw_sigma_rad: float = Field(0.17, gt=0.0, description="A detector's typical yaw error "
+                                     "(the pose penalty's standard deviation).")
+    fit_shift_sigma_m: float = Field(0.3, gt=0.0, description="Its typical centre error.")
+    fit_scale_sigma: float = Field(0.1, gt=0.0, description="Its typical relative size error.")
+    seed: int = Field(0, description="Seed of the random subset of a car's points.")
 
 
 class OdometryConfig(Section):
@@ -264,6 +278,16 @@ class PriorConfig(Section):
     time_limit_min: float | None = Field(
         None, gt=0.0, description="Train at most this long (the learning rate decays over it)."
     )
+    decoder_learning_rate: float = Field(1e-3, gt=0.0, description="Adam's step, decoder.")
+    latent_learning_rate: float = Field(2e-3, gt=0.0, description="Adam's step, latent codes.")
+    final_lr_fraction: float = Field(
+        0.05, gt=0.0, le=1.0, description="The cosine decay ends at this x the learning rates.")
+    latent_init_std: float = Field(0.01, gt=0.0, description="Std of the initial codes.")
+    latent_sigma: float = Field(
+        100.0, gt=0.0, description="Prior std of a code: the penalty is ||z||^2 / sigma^2.")
+    clamp_delta: float = Field(
+        0.1, gt=0.0, description="delta of the clamped L1 loss, in unit-cube units.")
+    checkpoint_every_s: float = Field(60.0, gt=0.0, description="Write the prior this often.")
     seed: int = 0
 
 

@@ -309,12 +309,14 @@ class Run:
         return out
 
     def complete_instances(self, dataset=None, cfg: Config | None = None, cars=None,
-                           progress: bool = True):
+                           device: str | None = None, progress: bool = True):
         """Complete the cars with the category prior; writes instances/ and mesh/panoptic.ply.
 
-        Uses ``cfg`` (default the run's config): its instance section, its keyframes and its
-        ``train.num_threads``, so the fits run with the threads training had.
+        Uses ``cfg`` (default the run's config): its instance section, its keyframes, its
+        ``train.num_threads`` and (unless ``device``) its ``train.device``, so the fits run
+        with the threads and on the device training had.
         """
+        from panomap.device import pick_device
         from panomap.instance.pipeline import run_instances
 
         cfg = cfg if cfg is not None else self.config
@@ -324,7 +326,7 @@ class Run:
             torch.set_num_threads(cfg.train.num_threads)
         return run_instances(self.root, dataset if dataset is not None else self.dataset(),
                              cfg.instance, cfg.sampling.keyframe_every, cars=cars,
-                             progress=progress)
+                             progress=progress, device=pick_device(device or cfg.train.device))
 
     def tsdf_baseline(self, voxel_m: float = 0.1, gt: str | Path | None = None,
                       out: Run | None = None, progress: bool = True) -> dict | None:

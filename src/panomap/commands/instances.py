@@ -22,11 +22,13 @@ def instances(
     ] = None,
     config: options.Config = None,
     sets: options.Set = None,
+    device: options.Device = None,
     quiet: options.Quiet = False,
 ) -> None:
     """Complete every parked car with the category prior and write the panoptic map.
 
-    Runs with the run's train.num_threads (change it with --set train.num_threads=N).
+    Runs with the run's train.num_threads (change it with --set train.num_threads=N) and on its
+    train.device.
     """
     import time
 
@@ -54,7 +56,8 @@ def instances(
             raise ConfigError(f"{dataset.root}: has no calib.txt Tr, which KITTI detections need.")
         cars = observations_from_detections(dataset, read_detections(detections, tr))
     began = time.monotonic()
-    summary = run.complete_instances(dataset, cfg, cars=cars, progress=not quiet)
+    summary = run.complete_instances(dataset, cfg, cars=cars, device=device,
+                                     progress=not quiet)
     table = Table(title=f"instances ({time.monotonic() - began:.0f} s)")
     for col in ("id", "points", "length m", "flipped", "fit loss", "residual m", "map has"):
         table.add_column(col, justify="right")

@@ -50,7 +50,6 @@ def prior_train(
     from rich.table import Table
 
     from panomap.errors import ConfigError
-    from panomap.instance.prior import PriorArch
     from panomap.instance.sdf_samples import build_cache, load_cache
     from panomap.instance.shapes import training_shapes
     from panomap.instance.train_prior import PriorTraining, train_prior
@@ -66,11 +65,7 @@ def prior_train(
     if len(paths) < 2:
         raise ConfigError(f"{cars}: gave {len(paths)} shape(s); the prior needs at least two.")
     data = load_cache(paths)
-    training = PriorTraining(
-        epochs=p.epochs, shapes_per_batch=p.shapes_per_batch, points_per_shape=p.points_per_shape,
-        seed=p.seed, time_limit_s=None if p.time_limit_min is None else 60.0 * p.time_limit_min,
-        arch=PriorArch(latent_dim=p.latent_dim, hidden_dim=p.hidden_dim, num_layers=p.num_layers),
-    )
+    training = PriorTraining.from_config(p)
     prior = train_prior(data, [q.stem for q in paths], out, training, resume=resume)
     hist = prior.info["loss_history"]
     table = Table(title="category prior")

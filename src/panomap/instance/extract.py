@@ -11,10 +11,11 @@ Boxes from a detector can be read instead (:mod:`panomap.instance.detections`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
+from panomap.config import Config, InstanceConfig
 from panomap.instance.box import CarBox
 
 CAR_RAW = 10
@@ -22,12 +23,21 @@ CAR_RAW = 10
 GROUND_RAW = (40, 44, 48, 49, 60, 72)
 
 
+_DEFAULTS = Config().instance  # the config tree is the one source of the defaults
+
+
 @dataclass(frozen=True)
 class BoxLimits:
-    min_length_m: float = 3.8
-    min_width_m: float = 1.7
-    min_height_m: float = 1.4
-    ground_radius_m: float = 3.5
+    """The smallest box a car gets, and where its ground is looked for (config: instance)."""
+
+    min_length_m: float = _DEFAULTS.min_length_m
+    min_width_m: float = _DEFAULTS.min_width_m
+    min_height_m: float = _DEFAULTS.min_height_m
+    ground_radius_m: float = _DEFAULTS.ground_radius_m
+
+    @classmethod
+    def from_config(cls, cfg: InstanceConfig) -> BoxLimits:
+        return cls(**{f.name: getattr(cfg, f.name) for f in fields(cls)})
 
 
 @dataclass

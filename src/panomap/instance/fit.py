@@ -25,30 +25,55 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from panomap.config import Config, InstanceConfig
 from panomap.instance.box import CarBox
 from panomap.instance.prior import CarPrior, clamped_l1, latent_penalty
 from panomap.mesh.unit_cube import mesh_unit_cube
 
+# FitSettings field <- the config's instance field. The config tree is the one source of the
+# defaults (``FitSettings()`` is ``Config().instance``); ``from_config`` reads a run's section.
+CONFIG_FIELDS = {
+    "iterations": "fit_iterations", "learning_rate": "fit_learning_rate",
+    "max_points": "fit_max_points", "free_space": "free_space",
+    "free_per_point": "free_space_per_point", "free_range_m": "free_space_range_m",
+    "free_weight": "free_space_weight", "grid_resolution": "grid_resolution", "seed": "seed",
+    "refine_pose": "fit_pose", "pose_learning_rate": "fit_pose_learning_rate",
+    "pose_weight": "fit_pose_weight", "yaw_sigma_rad": "fit_yaw_sigma_rad",
+    "shift_sigma_m": "fit_shift_sigma_m", "scale_sigma": "fit_scale_sigma",
+    "mirror": "fit_mirror",
+}
+_DEFAULTS = Config().instance
+
+
+def _default(name: str):
+    return getattr(_DEFAULTS, CONFIG_FIELDS[name])
+
 
 @dataclass
 class FitSettings:
-    iterations: int = 200
-    learning_rate: float = 5e-3
-    max_points: int = 3000  # observed points used per car (random subset)
-    free_space: bool = False
-    free_per_point: int = 1
-    free_range_m: tuple[float, float] = (0.1, 1.5)  # distances before the hit along the ray
-    free_weight: float = 1.0
-    grid_resolution: int = 64
-    seed: int = 0
-    refine_pose: bool = True  # optimise a PoseCorrection of the box jointly with z
-    pose_learning_rate: float = 3e-2  # Adam's step for yaw (rad), shift and log-scale (unit cube)
-    pose_weight: float = 1e-3  # weight of the pose penalty, in units of the mean |SDF| data term
-    # The penalty's standard deviations: a detector's typical yaw (~10 deg), centre and size error.
-    yaw_sigma_rad: float = 0.17
-    shift_sigma_m: float = 0.3
-    scale_sigma: float = 0.1
-    mirror: bool = True  # cars are left-right symmetric: each point's mirror image is surface too
+    """How one car is fitted; see the instance section of the config for what each field does."""
+
+    iterations: int = _default("iterations")
+    learning_rate: float = _default("learning_rate")
+    max_points: int = _default("max_points")  # observed points used per car (random subset)
+    free_space: bool = _default("free_space")
+    free_per_point: int = _default("free_per_point")
+    free_range_m: tuple[float, float] = _default("free_range_m")  # before the hit, on the ray
+    free_weight: float = _default("free_weight")
+    grid_resolution: int = _default("grid_resolution")
+    seed: int = _default("seed")
+    refine_pose: bool = _default("refine_pose")  # optimise a PoseCorrection jointly with z
+    pose_learning_rate: float = _default("pose_learning_rate")
+    pose_weight: float = _default("pose_weight")
+    # The penalty's standard deviations: a detector's typical yaw, centre and size error.
+    yaw_sigma_rad: float = _default("yaw_sigma_rad")
+    shift_sigma_m: float = _default("shift_sigma_m")
+    scale_sigma: float = _default("scale_sigma")
+    mirror: bool = _default("mirror")  # cars are left-right symmetric: mirror images are surface
+
+    @classmethod
+    def from_config(cls, cfg: InstanceConfig) -> FitSettings:
+        return cls(**{name: getattr(cfg, key) for name, key in CONFIG_FIELDS.items()})
 
 
 @dataclass
@@ -135,20 +160,22 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
                ) -> tuple[np.ndarray, float, PoseCorrection]:
     """MAP latent (and pose correction, if ``cfg.refine_pose``) for unit-cube surface points and
     free-space points; returns (z, loss, correction). ``unit_scale`` (unit-cube units per metre)
-    converts the shift penalty's metres."""
-    surf_t = torch.as_tensor(surf, dtype=torch.float32)
-    free_t = None if free is None else torch.as_tensor(free, dtype=torch.float32)
+    converts the shift penalty's metres. Runs on the prior's device."""
+    dev = prior.latents.device
+    surf_t = torch.as_tensor(surf, dtype=torch.float32, device=dev)
+    free_t = None if free is None else torch.as_tensor(free, dtype=torch.float32, device=dev)
     # The decoder stays fixed: no gradients for its weights, and the caller's flags come back.
     params = list(prior.decoder.parameters())
     flags = [p.requires_grad for p in params]
     for p in params:
         p.requires_grad_(False)
-    pose = torch.nn.Parameter(torch.zeros(5), requires_grad=cfg.refine_pose)
+    pose = torch.nn.Parameter(torch.zeros(5, device=dev), requires_grad=cfg.refine_pose)
+    mirror = torch.tensor([1.0, -1.0, 1.0], device=dev)
 
     def objective(z: torch.Tensor) -> torch.Tensor:
         s_pts = _canonical(surf_t, pose) if cfg.refine_pose else surf_t
         if cfg.mirror:  # mirrored in the corrected frame, so the pose finds the symmetry plane
-            s_pts = torch.cat([s_pts, s_pts * torch.tensor([1.0, -1.0, 1.0])])
+            s_pts = torch.cat([s_pts, s_pts * mirror])
         f_pts = free_t
         if free_t is not None and cfg.refine_pose:
             f_pts = _canonical(free_t, pose)
@@ -173,9 +200,9 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
     finally:
         for p, flag in zip(params, flags, strict=True):
             p.requires_grad_(flag)
-    v = pose.detach().numpy().astype(float)
+    v = pose.detach().cpu().numpy().astype(float)
     correction = PoseCorrection(float(v[0]), (float(v[1]), float(v[2]), float(v[3])), float(v[4]))
-    return z.detach()[0].numpy(), final, correction
+    return z.detach()[0].cpu().numpy(), final, correction
 
 
 def surface_residual_m(mesh, pts: np.ndarray) -> float:
@@ -190,9 +217,12 @@ def surface_residual_m(mesh, pts: np.ndarray) -> float:
 
 
 def latent_mesh(prior: CarPrior, z: np.ndarray, resolution: int = 64):
-    """The prior's surface for code ``z`` in the unit cube (None if it has none)."""
-    zt = torch.as_tensor(z, dtype=torch.float32)
-    return mesh_unit_cube(lambda p: prior.decoder(zt.expand(len(p), -1), p), resolution)
+    """The prior's surface for code ``z`` in the unit cube (None if it has none); the decoder
+    runs on the prior's device."""
+    dev = prior.latents.device
+    zt = torch.as_tensor(z, dtype=torch.float32, device=dev)
+    return mesh_unit_cube(lambda p: prior.decoder(zt.expand(len(p), -1), p.to(dev)).cpu(),
+                          resolution)
 
 
 def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray | None,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from panomap.instance.extract import BoxLimits, CarObservation, extract_instance
 from panomap.instance.fit import FitSettings, fit_car
 from panomap.instance.panoptic import CAR_TRAIN_ID, face_labels, merge_cars, write_panoptic_ply
 from panomap.io.atomic import atomic_write, atomic_write_text
+
+if TYPE_CHECKING:
+    import torch
 
 
 @dataclass
@@ -47,17 +51,6 @@ def resolve_prior(path: str | Path) -> Path:
     if p in (Path("priors/car.safetensors"), Path("priors/car.pt")) and shipped.is_file():
         return shipped
     raise DataError(f"{path}: prior file does not exist (train one with 'panomap prior train').")
-
-
-def fit_settings(cfg: InstanceConfig) -> FitSettings:
-    return FitSettings(iterations=cfg.fit_iterations, learning_rate=cfg.fit_learning_rate,
-                       max_points=cfg.fit_max_points, free_space=cfg.free_space,
-                       free_weight=cfg.free_space_weight, grid_resolution=cfg.grid_resolution,
-                       refine_pose=cfg.fit_pose, mirror=cfg.fit_mirror)
-
-
-def box_limits(cfg: InstanceConfig) -> BoxLimits:
-    return BoxLimits(cfg.min_length_m, cfg.min_width_m, cfg.min_height_m)
 
 
 def _scene_arrays(run_dir: Path):
@@ -91,7 +84,7 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
     the threshold and the scene's own geometry stays."""
     from tqdm import tqdm
 
-    settings = fit_settings(cfg)
+    settings = FitSettings.from_config(cfg)
     records, items, failed = [], [], []
     (out_dir / "observed").mkdir(parents=True, exist_ok=True)
     for car in tqdm(cars, desc="cars", unit="car", disable=not progress):
@@ -117,17 +110,18 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
 
 
 def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: int,
-                  cars: list[CarObservation] | None = None,
-                  progress: bool = True) -> InstanceSummary:
-    """The whole command; ``cars`` may come from a detections file instead of the labels."""
+                  cars: list[CarObservation] | None = None, progress: bool = True,
+                  device: torch.device | str = "cpu") -> InstanceSummary:
+    """The whole command; ``cars`` may come from a detections file instead of the labels. The
+    fits run on ``device`` (the run's, chosen by :func:`panomap.device.pick_device`)."""
     from panomap.instance.prior import CarPrior
 
     run_dir = Path(run_dir)
     prior_path = resolve_prior(cfg.prior_path)
-    prior = CarPrior.load(prior_path)
+    prior = CarPrior.load(prior_path, device)
     if cars is None:
         cars, skipped = extract_instances(dataset, cfg.min_points, keyframe_every,
-                                          box_limits(cfg), progress=progress)
+                                          BoxLimits.from_config(cfg), progress=progress)
     else:
         skipped = {c.instance_id: len(c.points) for c in cars if len(c.points) < cfg.min_points}
         cars = [c for c in cars if len(c.points) >= cfg.min_points]

@@ -10,25 +10,35 @@ file so the shipped prior stays small.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import torch
 from torch import nn
 
+from panomap.config import Config, PriorConfig
 from panomap.errors import ConfigError, DataError
 from panomap.io import tensorfile
 
 PRIOR_KIND = "panomap-car-prior-2"
 
 
+# The architecture's defaults are the config's prior section (``Config().prior``), the one
+# source of them; a saved prior carries its own.
+_DEFAULTS = Config().prior
+
+
 @dataclass(frozen=True)
 class PriorArch:
-    latent_dim: int = 64
-    hidden_dim: int = 256
-    num_layers: int = 6  # hidden layers; the skip re-enters before layer num_layers // 2
-    clamp_delta: float = 0.1  # delta of the clamped L1 loss, in unit-cube units
-    latent_sigma: float = 100.0  # prior std of z: the penalty is ||z||^2 / sigma^2
+    latent_dim: int = _DEFAULTS.latent_dim
+    hidden_dim: int = _DEFAULTS.hidden_dim
+    num_layers: int = _DEFAULTS.num_layers  # the skip re-enters before layer num_layers // 2
+    clamp_delta: float = _DEFAULTS.clamp_delta  # of the clamped L1 loss, in unit-cube units
+    latent_sigma: float = _DEFAULTS.latent_sigma  # prior std of z: penalty ||z||^2 / sigma^2
+
+    @classmethod
+    def from_config(cls, cfg: PriorConfig) -> PriorArch:
+        return cls(**{f.name: getattr(cfg, f.name) for f in fields(cls)})
 
     def __post_init__(self) -> None:
         # The layer before the skip outputs hidden_dim - (latent_dim + 3) features, so that the

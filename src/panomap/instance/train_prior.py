@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from panomap.config import Config, PriorConfig
 from panomap.errors import ConfigError, DataError
 from panomap.instance.prior import CarPrior, PriorArch, SdfDecoder, clamped_l1, latent_penalty
 from panomap.io import tensorfile
@@ -24,19 +25,45 @@ from panomap.io import tensorfile
 RESUME_KIND = "panomap-prior-resume-2"
 
 
+# PriorTraining field <- the config's prior field. The config tree is the one source of the
+# defaults (``PriorTraining()`` is ``Config().prior``); ``from_config`` reads a given section.
+CONFIG_FIELDS = {
+    "epochs": "epochs", "shapes_per_batch": "shapes_per_batch",
+    "points_per_shape": "points_per_shape", "decoder_lr": "decoder_learning_rate",
+    "latent_lr": "latent_learning_rate", "final_lr_fraction": "final_lr_fraction",
+    "latent_init_std": "latent_init_std", "seed": "seed",
+    "checkpoint_every_s": "checkpoint_every_s",
+}
+_DEFAULTS = Config().prior
+
+
+def _default(name: str):
+    return getattr(_DEFAULTS, CONFIG_FIELDS[name])
+
+
+def _time_limit_s(cfg: PriorConfig) -> float | None:
+    return None if cfg.time_limit_min is None else 60.0 * cfg.time_limit_min
+
+
 @dataclass
 class PriorTraining:
-    epochs: int = 100
-    shapes_per_batch: int = 16
-    points_per_shape: int = 2048
-    decoder_lr: float = 1e-3
-    latent_lr: float = 2e-3
-    final_lr_fraction: float = 0.05
-    latent_init_std: float = 0.01
-    seed: int = 0
-    time_limit_s: float | None = None  # stop (with a checkpoint) after this much training time
-    checkpoint_every_s: float = 60.0
+    epochs: int = _default("epochs")
+    shapes_per_batch: int = _default("shapes_per_batch")
+    points_per_shape: int = _default("points_per_shape")
+    decoder_lr: float = _default("decoder_lr")
+    latent_lr: float = _default("latent_lr")
+    final_lr_fraction: float = _default("final_lr_fraction")
+    latent_init_std: float = _default("latent_init_std")
+    seed: int = _default("seed")
+    # Stop (with a checkpoint) after this much training time.
+    time_limit_s: float | None = _time_limit_s(_DEFAULTS)
+    checkpoint_every_s: float = _default("checkpoint_every_s")
     arch: PriorArch = field(default_factory=PriorArch)
+
+    @classmethod
+    def from_config(cls, cfg: PriorConfig) -> PriorTraining:
+        return cls(**{name: getattr(cfg, key) for name, key in CONFIG_FIELDS.items()},
+                   time_limit_s=_time_limit_s(cfg), arch=PriorArch.from_config(cfg))
 
 
 def resume_path(out: Path) -> Path:
