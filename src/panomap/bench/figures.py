@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.bench.tables import Table
+from panomap.io.atomic import atomic_write
 
 
 def _plt():
@@ -37,7 +38,9 @@ def _bars(ax, t: Table, metric: str, log: bool = False) -> None:
     ax.set_xticks(x, labels, fontsize=7, rotation=25 if crowded else 0,
                   ha="right" if crowded else "center")
     ax.set_title(metric, fontsize=9)
-    if log:
+    # A log axis with no positive value (nothing finished yet: --tables-only on a fresh folder)
+    # makes matplotlib raise at savefig.
+    if log and np.any(np.nan_to_num(np.r_[ours, paper], nan=0.0) > 0):
         ax.set_yscale("log")
 
 
@@ -46,9 +49,14 @@ def quality_figure(t: Table, path: Path, metrics: list[str], log_first: bool = T
     fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.6))
     for i, (ax, m) in enumerate(zip(np.atleast_1d(axes), metrics, strict=True)):
         _bars(ax, t, m, log=log_first and i == 0)
+    return _save(plt, fig, t, path)
+
+
+def _save(plt, fig, t: Table, path: Path) -> Path:
     fig.suptitle(t.title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    # A killed bench must not leave a PNG cut short under the final name.
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
     return path
 
@@ -73,11 +81,7 @@ def memory_figure(t: Table, growth: Table | None, path: Path) -> Path:
         ax.set_yscale("log")
         ax.legend(fontsize=7)
         ax.set_title("memory vs scans", fontsize=9)
-    fig.suptitle(t.title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, t, path)
 
 
 def write_figures(tables: list[Table], out: Path) -> list[Path]:

@@ -20,6 +20,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io import checks
+from panomap.io.atomic import atomic_write, atomic_write_text
 from panomap.io.base import Scan
 from panomap.io.extras import require
 
@@ -162,9 +163,9 @@ def write_ouster_capture(pcap: Path, ranges_mm: list[np.ndarray],
         frame.timestamp[:] = int((1.0 + 0.1 * i) * 1e9) + np.arange(frame.w) * 100_000 // frame.w
         frame.frame_id = i
         packets += core.frame_to_packets(frame, fmt, info.init_id, int(info.sn))
-    opcap.record(packets, str(pcap))
+    atomic_write(Path(pcap), lambda tmp: opcap.record(packets, str(tmp)), suffix=".pcap")
     meta = Path(pcap).with_suffix(".json")
-    meta.write_text(info.to_json_string())
+    atomic_write_text(meta, info.to_json_string())
     return Path(pcap), meta
 
 

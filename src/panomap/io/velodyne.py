@@ -19,6 +19,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io import checks
+from panomap.io.atomic import atomic_write_bytes
 from panomap.io.base import Scan
 from panomap.io.extras import require
 
@@ -137,6 +138,7 @@ def write_vlp16_capture(path: Path, distances_m: np.ndarray, rotations: int = 3,
     and 32 returns of 2 mm distance + reflectivity, then the microsecond timestamp, return mode
     0x37 and product id 0x22) and go into Ethernet/IP/UDP frames on port 2368 with ``dpkt``.
     """
+    import io
     import socket
 
     import dpkt
@@ -144,7 +146,7 @@ def write_vlp16_capture(path: Path, distances_m: np.ndarray, rotations: int = 3,
     dist = np.asarray(distances_m, np.float64).reshape(16)
     returns = b"".join(struct.pack("<HB", int(round(d / 0.002)), intensity) for d in dist) * 2
     t, azimuth = start_s, 0
-    with open(path, "wb") as f:
+    with io.BytesIO() as f:  # a few hundred kB; written in one atomic step below
         writer = dpkt.pcap.Writer(f)
         for _ in range(rotations * 75):  # 75 packets x 12 blocks x 0.4 deg = one rotation
             blocks = b"".join(b"\xff\xee" + struct.pack("<H", (azimuth + 40 * b) % 36000)
@@ -161,4 +163,4 @@ def write_vlp16_capture(path: Path, distances_m: np.ndarray, rotations: int = 3,
             writer.writepkt(bytes(eth), ts=t)
             t += 0.1 / 75
             azimuth += 480
-    return Path(path)
+        return atomic_write_bytes(Path(path), f.getvalue())

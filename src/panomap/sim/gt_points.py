@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from panomap.io.atomic import atomic_write
 from panomap.io.voxels import key_axis, voxel_keys
 from panomap.mesh.ply import SEMANTIC_RAW, assemble_ply
 
@@ -67,7 +68,10 @@ class VoxelAccumulator:
         self.spill_dir.mkdir(parents=True, exist_ok=True)
         tiles = self._tiles(rows["key"])
         for t in np.unique(tiles):
-            np.save(self.spill_dir / f"t{int(t):08d}_p{self.parts:05d}.npy", rows[tiles == t])
+            # Spill parts are resume state: atomic, and the temp name does not end in .npy,
+            # so a kill mid-write never leaves a part that restore() or chunks() would read.
+            atomic_write(self.spill_dir / f"t{int(t):08d}_p{self.parts:05d}.npy",
+                         lambda tmp, part=rows[tiles == t]: _save_npy(tmp, part))
         self.parts += 1
         self._batches = []
 
@@ -115,6 +119,11 @@ class VoxelAccumulator:
         if self.spill_dir is not None:
             shutil.rmtree(self.spill_dir, ignore_errors=True)
         return count
+
+
+def _save_npy(tmp: Path, rows: np.ndarray) -> None:
+    with open(tmp, "wb") as f:  # a file object: np.save would append .npy to a bare name
+        np.save(f, rows, allow_pickle=False)
 
 
 def _vertices(rows: np.ndarray) -> np.ndarray:
