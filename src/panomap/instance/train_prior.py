@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -25,20 +25,14 @@ from panomap.io import tensorfile
 RESUME_KIND = "panomap-prior-resume-2"
 
 
-# PriorTraining field <- the config's prior field. The config tree is the one source of the
-# defaults (``PriorTraining()`` is ``Config().prior``); ``from_config`` reads a given section.
-CONFIG_FIELDS = {
-    "epochs": "epochs", "shapes_per_batch": "shapes_per_batch",
-    "points_per_shape": "points_per_shape", "decoder_lr": "decoder_learning_rate",
-    "latent_lr": "latent_learning_rate", "final_lr_fraction": "final_lr_fraction",
-    "latent_init_std": "latent_init_std", "seed": "seed",
-    "checkpoint_every_s": "checkpoint_every_s",
-}
+# The config tree is the one source of the defaults (``PriorTraining()`` is ``Config().prior``);
+# ``from_config`` reads a given section. These fields are named otherwise there:
+_CONFIG_NAMES = {"decoder_lr": "decoder_learning_rate", "latent_lr": "latent_learning_rate"}
 _DEFAULTS = Config().prior
 
 
 def _default(name: str):
-    return getattr(_DEFAULTS, CONFIG_FIELDS[name])
+    return getattr(_DEFAULTS, _CONFIG_NAMES.get(name, name))
 
 
 def _time_limit_s(cfg: PriorConfig) -> float | None:
@@ -62,8 +56,9 @@ class PriorTraining:
 
     @classmethod
     def from_config(cls, cfg: PriorConfig) -> PriorTraining:
-        return cls(**{name: getattr(cfg, key) for name, key in CONFIG_FIELDS.items()},
-                   time_limit_s=_time_limit_s(cfg), arch=PriorArch.from_config(cfg))
+        plain = {f.name: getattr(cfg, _CONFIG_NAMES.get(f.name, f.name)) for f in fields(cls)
+                 if f.name not in ("time_limit_s", "arch")}
+        return cls(**plain, time_limit_s=_time_limit_s(cfg), arch=PriorArch.from_config(cfg))
 
 
 def resume_path(out: Path) -> Path:

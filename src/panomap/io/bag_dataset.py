@@ -19,7 +19,7 @@ from typing import ClassVar, Protocol
 import numpy as np
 
 from panomap.errors import DataError
-from panomap.io.base import Scan
+from panomap.io.base import Scan, ScanReader
 from panomap.io.pointcloud2 import decode_cloud, field_names, has_labels
 from panomap.io.tf_tree import TfTree
 
@@ -121,7 +121,7 @@ def pick_cloud_topic(source: MessageSource, topic: str | None) -> str:
     return clouds[0]
 
 
-class BagDataset:
+class BagDataset(ScanReader):
     """One cloud topic of a recording as a lazy, posed sequence of scans."""
 
     name: ClassVar[str] = "rosbag"
@@ -170,11 +170,6 @@ class BagDataset:
     def __len__(self) -> int:
         return len(self.records)
 
-    def _checked_index(self, index: int) -> int:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"scan {index} out of range for {len(self)} scans")
-        return index % len(self)
-
     def __getitem__(self, index: int) -> Scan:
         index = self._checked_index(index)
         rec = self.records[index]
@@ -186,17 +181,6 @@ class BagDataset:
         c = decode_cloud(found[rec.rank], where)
         return Scan(index, c.points, c.remission, self._poses[index].copy(), c.semantic,
                     c.instance, self._root)
-
-    def __iter__(self) -> Iterator[Scan]:
-        return (self[i] for i in range(len(self)))
-
-    @property
-    def poses(self) -> np.ndarray:
-        return self._poses
-
-    @property
-    def root(self) -> Path:
-        return self._root
 
     def num_labelled(self) -> int:
         return sum(has_labels(r.fields) for r in self.records)

@@ -9,9 +9,11 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
+
+from panomap.errors import DataError
 
 
 @dataclass
@@ -74,18 +76,18 @@ class Dataset(Protocol):
         ...
 
 
-class ScanFiles:
-    """Plumbing shared by the file-backed datasets: one scan file per index, poses read up front.
+class ScanReader:
+    """Plumbing shared by every reader: index checks, iteration, the poses and the root.
 
-    Subclasses set ``scan_paths``, ``_poses`` and ``_root`` and implement ``__getitem__``.
+    Subclasses set ``_poses`` and ``_root`` and implement ``__len__``, ``__getitem__`` and
+    ``num_labelled``.
     """
 
-    scan_paths: list[Path]
     _poses: np.ndarray
     _root: Path
 
     def __len__(self) -> int:
-        return len(self.scan_paths)
+        raise NotImplementedError
 
     def __getitem__(self, index: int) -> Scan:
         raise NotImplementedError
@@ -106,3 +108,53 @@ class ScanFiles:
     @property
     def root(self) -> Path:
         return self._root
+
+
+class CaptureReader(ScanReader):
+    """A sensor capture (pcap) read front to back: no poses of its own (every pose the identity)
+    and no labels. Scan ``i`` is found by streaming; going back restarts the stream.
+
+    Subclasses implement ``_frames()``, yielding (time_s, frame), and call ``_index_frames``.
+    """
+
+    times: np.ndarray
+
+    def _frames(self) -> Iterator[tuple[float, Any]]:
+        raise NotImplementedError
+
+    def _index_frames(self, sensor: str, require_poses: bool, empty: str) -> None:
+        """Refuse to be mapped without poses, then read every frame's time once."""
+        if require_poses:
+            raise DataError(f"{self._root}: {sensor} capture holds no poses; map it with "
+                            "--odometry kiss-icp.")
+        self._iter: Iterator | None = None
+        self._next = 0
+        self.times = np.array([t for t, _ in self._frames()])
+        if len(self.times) == 0:
+            raise DataError(f"{self._root}: holds no complete {empty}.")
+        self._poses = np.tile(np.eye(4), (len(self.times), 1, 1))
+
+    def _frame(self, index: int, what: str) -> Any:
+        """Frame ``index`` (checked) of the stream, which is restarted only to go back."""
+        if self._iter is None or index < self._next:
+            self._iter, self._next = self._frames(), 0
+        for _, frame in self._iter:
+            self._next += 1
+            if self._next - 1 == index:
+                return frame
+        raise DataError(f"{self._root}: {what} {index} could not be read again.")
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def num_labelled(self) -> int:
+        return 0
+
+
+class ScanFiles(ScanReader):
+    """A reader with one scan file per index: subclasses also set ``scan_paths``."""
+
+    scan_paths: list[Path]
+
+    def __len__(self) -> int:
+        return len(self.scan_paths)

@@ -21,7 +21,7 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.io import checks
 from panomap.io.atomic import atomic_write, atomic_write_text
-from panomap.io.base import Scan
+from panomap.io.base import CaptureReader, Scan
 from panomap.io.extras import require
 
 
@@ -39,7 +39,7 @@ def is_ouster_capture(path: Path) -> bool:
     return path.is_file() and path.suffix == ".pcap" and metadata_path(path) is not None
 
 
-class OusterCapture:
+class OusterCapture(CaptureReader):
     """``--dataloader ouster``: the frames of an Ouster pcap, every pose the identity."""
 
     name: ClassVar[str] = "ouster"
@@ -58,15 +58,7 @@ class OusterCapture:
         if self.meta is None:
             raise DataError(f"{self._root}: has no JSON sensor metadata beside it "
                             f"({self._root.with_suffix('.json').name}).")
-        if require_poses:
-            raise DataError(f"{self._root}: an Ouster capture holds no poses; map it with "
-                            "--odometry kiss-icp.")
-        self._iter: Iterator | None = None
-        self._next = 0
-        self.times = np.array([t for t, _ in self._frames()])
-        if len(self.times) == 0:
-            raise DataError(f"{self._root}: holds no complete lidar frame for {self.meta.name}.")
-        self._poses = np.tile(np.eye(4), (len(self.times), 1, 1))
+        self._index_frames("an Ouster", require_poses, f"lidar frame for {self.meta.name}")
 
     def _open(self):
         from ouster.sdk import open_source
@@ -90,25 +82,11 @@ class OusterCapture:
             stamps = frame.timestamp[frame.timestamp > 0]
             yield (float(stamps[0]) * 1e-9 if len(stamps) else 0.0), frame
 
-    def _frame(self, index: int):
-        if self._iter is None or index < self._next:
-            self._iter, self._next = self._frames(), 0
-        for _, frame in self._iter:
-            self._next += 1
-            if self._next - 1 == index:
-                return frame
-        raise DataError(f"{self._root}: frame {index} could not be read again.")
-
-    def __len__(self) -> int:
-        return len(self.times)
-
     def __getitem__(self, index: int) -> Scan:
         import ouster.sdk.core as core
 
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"scan {index} out of range for {len(self)} scans")
-        index %= len(self)
-        frame = self._frame(index)
+        index = self._checked_index(index)
+        frame = self._frame(index, "frame")
         xyz = core.XYZLut(self.info)(frame).reshape(-1, 3)
         rng = frame.field(core.ChanField.RANGE).reshape(-1)
         rem = frame.field(core.ChanField.REFLECTIVITY).reshape(-1).astype(np.float32)
@@ -116,20 +94,6 @@ class OusterCapture:
         points = xyz[keep].astype(np.float32)
         checks.check_points(f"{self._root} frame {index}", points)
         return Scan(index, points, rem[keep], self._poses[index].copy(), path=self._root)
-
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
-
-    @property
-    def poses(self) -> np.ndarray:
-        return self._poses
-
-    @property
-    def root(self) -> Path:
-        return self._root
-
-    def num_labelled(self) -> int:
-        return 0
 
 
 def write_ouster_capture(pcap: Path, ranges_mm: list[np.ndarray],

@@ -20,7 +20,7 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.io import checks
 from panomap.io.atomic import atomic_write_bytes
-from panomap.io.base import Scan
+from panomap.io.base import CaptureReader, Scan
 from panomap.io.extras import require
 
 PACKET_BYTES = 1206
@@ -47,7 +47,7 @@ def first_packets(path: Path, count: int = 1) -> list[bytes]:
     return out
 
 
-class VelodyneCapture:
+class VelodyneCapture(CaptureReader):
     """``--dataloader velodyne``: the rotations of a Velodyne pcap, every pose the identity."""
 
     name: ClassVar[str] = "velodyne"
@@ -73,17 +73,9 @@ class VelodyneCapture:
             raise DataError(f"{self._root}: Velodyne product id 0x{product:02x} is not one of "
                             f"{', '.join(f'0x{k:02x} {v}' for k, v in MODELS.items())}.")
         self.model = MODELS[product]
-        if require_poses:
-            raise DataError(f"{self._root}: a Velodyne capture holds no poses; map it with "
-                            "--odometry kiss-icp.")
-        self._iter: Iterator | None = None
-        self._next = 0
-        self.times = np.array([t for t, _ in self._scans()])
-        if len(self.times) == 0:
-            raise DataError(f"{self._root}: holds no complete {self.model} rotation.")
-        self._poses = np.tile(np.eye(4), (len(self.times), 1, 1))
+        self._index_frames("a Velodyne", require_poses, f"{self.model} rotation")
 
-    def _scans(self) -> Iterator[tuple[float, np.ndarray]]:
+    def _frames(self) -> Iterator[tuple[float, np.ndarray]]:
         import velodyne_decoder as vd
 
         cfg = vd.Config(model=getattr(vd.Model, self.model))
@@ -93,37 +85,13 @@ class VelodyneCapture:
         except (ValueError, RuntimeError, struct.error) as err:
             raise DataError(f"{self._root}: velodyne-decoder cannot read it ({err}).") from None
 
-    def __len__(self) -> int:
-        return len(self.times)
-
     def __getitem__(self, index: int) -> Scan:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"scan {index} out of range for {len(self)} scans")
-        index %= len(self)
-        if self._iter is None or index < self._next:
-            self._iter, self._next = self._scans(), 0
-        for _, cloud in self._iter:
-            self._next += 1
-            if self._next - 1 == index:
-                points = np.ascontiguousarray(cloud[:, :3], dtype=np.float32)
-                checks.check_points(f"{self._root} rotation {index}", points)
-                return Scan(index, points, cloud[:, 3].astype(np.float32),
-                            self._poses[index].copy(), path=self._root)
-        raise DataError(f"{self._root}: rotation {index} could not be read again.")
-
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
-
-    @property
-    def poses(self) -> np.ndarray:
-        return self._poses
-
-    @property
-    def root(self) -> Path:
-        return self._root
-
-    def num_labelled(self) -> int:
-        return 0
+        index = self._checked_index(index)
+        cloud = self._frame(index, "rotation")
+        points = np.ascontiguousarray(cloud[:, :3], dtype=np.float32)
+        checks.check_points(f"{self._root} rotation {index}", points)
+        return Scan(index, points, cloud[:, 3].astype(np.float32), self._poses[index].copy(),
+                    path=self._root)
 
 
 # VLP-16 laser order: elevation of each of the 16 channels of a firing, in degrees.

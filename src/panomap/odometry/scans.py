@@ -14,7 +14,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io import checks
-from panomap.io.base import Scan, ScanFiles
+from panomap.io.base import Scan, ScanFiles, ScanReader
 from panomap.io.folder import SCAN_SUFFIXES, _scan_dir, read_scan_file
 from panomap.io.semantic_kitti import find_sequence_dir, looks_like_semantic_kitti
 
@@ -76,7 +76,7 @@ def open_unposed(path: Path, sequence: str = "00", dataloader: str | None = None
     return UnposedScans(path, sequence)
 
 
-class PosedScans:
+class PosedScans(ScanReader):
     """The first ``len(poses)`` of ``scans`` with ``poses`` (N, 4, 4): what the trainer maps."""
 
     name: ClassVar[str] = "odometry"
@@ -91,18 +91,9 @@ class PosedScans:
         return len(self._poses)
 
     def __getitem__(self, index: int) -> Scan:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"scan {index} out of range for {len(self)} scans")
-        scan = self.scans[index % len(self)]
+        scan = self.scans[self._checked_index(index)]
         scan.pose = self._poses[scan.index].copy()
         return scan
-
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
-
-    @property
-    def poses(self) -> np.ndarray:
-        return self._poses
 
     @property
     def root(self) -> Path:
