@@ -166,6 +166,13 @@ def test_bad_poses_file(kitti_copy):
     with pytest.raises(DataError) as err:
         open_dataset(kitti_copy)
     assert "line 1 has 11 numbers" in _one_sentence(err, "poses.txt")
+    # A mirror image or a scaled matrix is a wrong file, not KITTI's 7-digit round-off.
+    for rot in ("1 0 0 0 0 1 0 0 0 0 -1 0", "2 0 0 0 0 2 0 0 0 0 2 0"):
+        (_seq(kitti_copy) / "poses.txt").write_text(f"{rot}\n" * 3)
+        with pytest.raises(DataError) as err:
+            open_dataset(kitti_copy)
+        assert "the pose of scan 0 has a rotation part that is not a rotation" in _one_sentence(
+            err, "poses.txt")
     (_seq(kitti_copy) / "poses.txt").write_bytes(b"\x89\xff\xfe binary")
     with pytest.raises(DataError) as err:
         open_dataset(kitti_copy)

@@ -25,7 +25,7 @@ def _stamped(kitti, count=NUM_SCANS):
     for i in range(count):
         s = kitti[i]
         yield Stamped(s.points, s.remission, s.pose, 50.0 + float(stamps[i]), s.semantic,
-                      s.instance)
+                      s.instance, kitti.pose_quaternions[i])
 
 
 @pytest.fixture(scope="module")
@@ -52,9 +52,8 @@ def test_scans_read_back_bit_for_bit(recordings, kitti, fmt):
         assert np.array_equal(a.points, b.points)
         assert np.array_equal(a.remission, b.remission)
         assert np.array_equal(a.semantic, b.semantic) and np.array_equal(a.instance, b.instance)
-    # /tf carries a quaternion, which cannot hold the last 1e-10 of a KITTI rotation matrix.
-    np.testing.assert_allclose(bag.poses, kitti.poses[:NUM_SCANS], atol=1e-9, rtol=0)
-    np.testing.assert_array_equal(bag.poses[:, :3, 3], kitti.poses[:NUM_SCANS, :3, 3])
+    # /tf carries the quaternion the KITTI reader built each rotation from: the same bits.
+    np.testing.assert_array_equal(bag.poses, kitti.poses[:NUM_SCANS])
 
 
 def _lever_arm() -> np.ndarray:

@@ -1,5 +1,6 @@
 """End to end: SemanticKITTI -> `panomap convert` -> ROS 2 bag / MCAP -> `panomap map` gives the
-map that mapping the SemanticKITTI sequence directly gives (same seed, one thread)."""
+map that mapping the SemanticKITTI sequence directly gives (same seed, one thread): the saved
+scene models are byte-identical."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import yaml
 from typer.testing import CliRunner
 
 from panomap.cli import app
+from panomap.io import open_dataset
 from panomap.scene.checkpoint import SCENE_MODEL_NAME, load_state
 
 QUICK = {
@@ -31,12 +33,9 @@ def cli(*argv: str) -> None:
     assert res.exit_code == 0, res.output
 
 
-def map_run(data: Path, run: Path, cfg: Path, *extra: str) -> dict:
+def map_run(data: Path, run: Path, cfg: Path, *extra: str) -> Path:
     cli("map", str(data), "--config", str(cfg), "--out", str(run), "-q", *extra)
-    blob = load_state(run / SCENE_MODEL_NAME)
-    for key in ("map_xyz_m", "map_train_ids"):
-        blob[key] = np.asarray(blob[key])
-    return blob
+    return run / SCENE_MODEL_NAME
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +46,7 @@ def quick_cfg(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def direct(tiny_city, quick_cfg, tmp_path_factory) -> dict:
+def direct(tiny_city, quick_cfg, tmp_path_factory) -> Path:
     return map_run(tiny_city, tmp_path_factory.mktemp("direct") / "run", quick_cfg)
 
 
@@ -56,15 +55,14 @@ def test_semantic_kitti_to_recording_to_map_is_the_same_map(tiny_city, quick_cfg
                                                             tmp_path, suffix):
     bag = tmp_path / f"city{suffix}"
     cli("convert", str(tiny_city), str(bag), "-q")  # all scans: the bounds come from all poses
+    kitti, rec = open_dataset(tiny_city), open_dataset(bag)
+    # What the map is made from comes back bit for bit: poses (/tf holds the quaternion the
+    # KITTI reader built each rotation from), stamps (times.txt to the nanosecond) and scans.
+    assert np.array_equal(rec.poses, kitti.poses)
+    assert np.array_equal(rec.times, kitti.times)
     via = map_run(bag, tmp_path / "run", quick_cfg, "--topic", "/points")
-    assert via["normalizer"] == direct["normalizer"]
-    np.testing.assert_array_equal(via["map_train_ids"], direct["map_train_ids"])
-    # /tf holds a quaternion, so a few map points differ from KITTI's in the last float32 bit
-    # (KITTI's text rotations are orthonormal only to ~1e-10): one float32 step at most.
-    one_step = float(np.spacing(np.float32(np.abs(direct["map_xyz_m"]).max())))
-    np.testing.assert_allclose(via["map_xyz_m"], direct["map_xyz_m"], rtol=0, atol=one_step)
-    # The trained weights then agree to the last bit or two (measured: at most 2e-9, with all
-    # of the SDF network bit for bit); mapping the same scans twice gives equal bits.
-    for name, weight in direct["state_dict"].items():
-        torch.testing.assert_close(via["state_dict"][name], weight, rtol=0, atol=1e-7,
-                                   msg=lambda m, name=name: f"{name}: {m}")
+    if via.read_bytes() != direct.read_bytes():  # say where, then fail
+        a, b = load_state(direct), load_state(via)
+        differ = [k for k, v in a["state_dict"].items() if not torch.equal(v, b["state_dict"][k])]
+        pytest.fail(f"the scene models differ; weights that differ: {differ or 'none'}; "
+                    f"map points equal: {np.array_equal(a['map_xyz_m'], b['map_xyz_m'])}")

@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from panomap.io import Dataset, open_dataset
-from panomap.io.poses import read_calib, read_kitti_poses
+from panomap.io.poses import read_calib, read_kitti_poses, rotation_matrices
 from panomap.io.semantic_kitti import (
     SemanticKittiSequence,
     write_calib,
@@ -61,12 +61,20 @@ def test_lidar_moves_069_m_forward_from_frame_0_to_1(kitti_mini):
                                atol=2e-3)
 
 
-def test_pose_is_inv_tr_p_tr(kitti_mini):
+def test_pose_is_inv_tr_p_tr_made_orthonormal(kitti_mini):
     seq_dir = kitti_mini / "sequences" / "00"
     tr = read_calib(seq_dir / "calib.txt")["Tr"]
-    cam = read_kitti_poses(seq_dir / "poses.txt")
+    raw = np.linalg.inv(tr) @ read_kitti_poses(seq_dir / "poses.txt") @ tr
     seq = SemanticKittiSequence(kitti_mini)
-    np.testing.assert_allclose(seq.poses, np.linalg.inv(tr) @ cam @ tr, atol=1e-12)
+    np.testing.assert_array_equal(seq.poses[:, :3, 3], raw[:, :3, 3])
+    # KITTI's 7-digit rotations are ~1e-7 from orthonormal; the reader's are exact rotations,
+    # built from the quaternions it keeps for `panomap convert` (measured change: 4.9e-8).
+    rot = seq.poses[:, :3, :3]
+    np.testing.assert_allclose(rot, raw[:, :3, :3], atol=1e-7, rtol=0)
+    assert np.abs(np.swapaxes(raw[:, :3, :3], 1, 2) @ raw[:, :3, :3] - np.eye(3)).max() > 1e-8
+    np.testing.assert_allclose(np.swapaxes(rot, 1, 2) @ rot, np.tile(np.eye(3), (6, 1, 1)),
+                               atol=1e-15, rtol=0)
+    np.testing.assert_array_equal(rotation_matrices(seq.pose_quaternions), rot)
 
 
 def test_poses_align_consecutive_scans(kitti_mini):

@@ -50,7 +50,9 @@ class MessageSource(Protocol):
 
 
 def stamp_s(header) -> float:
-    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+    """The stamp in seconds, the double nearest sec.nanosec: Python's int division rounds once,
+    so a time read from text (``times.txt``) and written to a header reads back the same bits."""
+    return (int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)) / 1_000_000_000
 
 
 @dataclass
@@ -161,7 +163,7 @@ class BagDataset(ScanReader):
                 raise DataError(f"{self._root}: cloud {len(records)} on {self.topic} has no "
                                 f"{', '.join(missing)} field (fields: {', '.join(names)}).")
             if rec.stamp_s == 0.0:  # drivers that leave the header unstamped: use log time
-                rec.stamp_s = log_ns * 1e-9
+                rec.stamp_s = int(log_ns) / 1_000_000_000
             records.append(rec)
         if not records:
             raise DataError(f"{self._root}: topic {self.topic} holds no messages.")

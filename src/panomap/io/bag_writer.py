@@ -44,11 +44,34 @@ class Stamped:
     stamp_s: float
     semantic: np.ndarray | None = None
     instance: np.ndarray | None = None
+    quat: np.ndarray | None = None  # the rotation's x, y, z, w when the reader has it (see /tf)
+
+
+def stamp_ns(stamp_s: float) -> tuple[int, int]:
+    """(sec, nanosec) of a stamp in seconds, to the nearest nanosecond."""
+    sec = int(np.floor(stamp_s))
+    nsec = int(round((stamp_s - sec) * 1e9))  # stamp - floor(stamp) is exact
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return sec, nsec
 
 
 def format_of(path: Path) -> str:
     path = Path(path)
     return "mcap" if path.suffix == ".mcap" else "ros1" if path.suffix == ".bag" else "ros2"
+
+
+def quaternion(pose: np.ndarray, quat: np.ndarray | None) -> np.ndarray:
+    """``quat`` when the reader gave the rotation's own quaternion, else one from the matrix.
+
+    Readers of text poses (SemanticKITTI, scan folders) build each rotation from a quaternion
+    (:func:`panomap.io.poses.orthonormal_poses`) and keep it; writing that quaternion makes the
+    recording's /tf give back the very matrix, where converting the matrix again would move its
+    last bits (a quaternion -> matrix -> quaternion round trip is not exact in floating point).
+    """
+    if quat is not None:
+        return np.asarray(quat, np.float64)
+    return Rotation.from_matrix(pose[:3, :3]).as_quat()
 
 
 class Messages:
@@ -68,10 +91,7 @@ class Messages:
         self.t = self.store.types
 
     def header(self, stamp_s: float, frame: str):
-        sec = int(np.floor(stamp_s))
-        nsec = int(round((stamp_s - sec) * 1e9))
-        if nsec >= 1_000_000_000:
-            sec, nsec = sec + 1, nsec - 1_000_000_000
+        sec, nsec = stamp_ns(stamp_s)
         time = self.t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
         if "seq" in self.t["std_msgs/msg/Header"].__dataclass_fields__:  # ROS 1
             return self.t["std_msgs/msg/Header"](seq=0, stamp=time, frame_id=frame)
@@ -86,8 +106,9 @@ class Messages:
             is_bigendian=False, point_step=enc.point_step, row_step=enc.point_step * enc.width,
             data=enc.data.tobytes() if self.mcap else enc.data, is_dense=True)
 
-    def transform(self, pose: np.ndarray, stamp_s: float, parent: str, child: str):
-        q = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    def transform(self, pose: np.ndarray, stamp_s: float, parent: str, child: str,
+                  quat: np.ndarray | None = None):
+        q = quaternion(pose, quat)
         t = pose[:3, 3]
         vec, quat = self.t["geometry_msgs/msg/Vector3"], self.t["geometry_msgs/msg/Quaternion"]
         return self.t["geometry_msgs/msg/TransformStamped"](
@@ -99,8 +120,9 @@ class Messages:
     def tf(self, transforms: list):
         return self.t[T_TF](transforms=transforms)
 
-    def odometry(self, pose: np.ndarray, stamp_s: float, parent: str, child: str):
-        q = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    def odometry(self, pose: np.ndarray, stamp_s: float, parent: str, child: str,
+                 quat: np.ndarray | None = None):
+        q = quaternion(pose, quat)
         t = pose[:3, 3]
         g = self.t
         return g[T_ODOM](
@@ -152,7 +174,8 @@ def _write_scans(out: RecordingWriter, msgs: Messages, scans: Iterable[Stamped],
     try:
         static_written = False
         for s in scans:
-            log_ns = int(round(s.stamp_s * 1e9))
+            sec, nsec = stamp_ns(s.stamp_s)
+            log_ns = sec * 1_000_000_000 + nsec
             if not static_written and base_from_sensor is not None:
                 out.write("/tf_static", T_TF, log_ns, msgs.tf(
                     [msgs.transform(b_s, s.stamp_s, frames.base, frames.sensor)]))
@@ -160,12 +183,13 @@ def _write_scans(out: RecordingWriter, msgs: Messages, scans: Iterable[Stamped],
             # With no lever arm the pose goes on world -> sensor as it is, bit for bit.
             child = frames.sensor if base_from_sensor is None else frames.base
             world_child = s.pose if base_from_sensor is None else s.pose @ s_b
+            quat = s.quat if base_from_sensor is None else None
             if odom_topic:
                 out.write(odom_topic, T_ODOM, log_ns,
-                          msgs.odometry(world_child, s.stamp_s, frames.world, child))
+                          msgs.odometry(world_child, s.stamp_s, frames.world, child, quat))
             else:
                 out.write("/tf", T_TF, log_ns, msgs.tf(
-                    [msgs.transform(world_child, s.stamp_s, frames.world, child)]))
+                    [msgs.transform(world_child, s.stamp_s, frames.world, child, quat)]))
             out.write(cloud_topic, T_CLOUD, log_ns,
                       msgs.cloud(s, frames.sensor))
     finally:

@@ -24,8 +24,9 @@ from panomap.io.atomic import atomic_write
 from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
     detect_pose_format,
+    orthonormal_poses,
     read_kitti_poses,
-    read_tum_poses,
+    read_tum,
     write_kitti_poses,
     write_tum_poses,
 )
@@ -128,10 +129,13 @@ class FolderDataset(ScanFiles):
         self.label_paths = [self._label_path(i) for i in range(len(self.scan_paths))]
         self.poses_path = self._find_poses()
         self.pose_format = detect_pose_format(self.poses_path)
+        # Rotations as quaternions too, which ``panomap convert`` writes to /tf bit for bit.
         if self.pose_format == "tum":
-            self.times, self._poses = read_tum_poses(self.poses_path)
+            self.times, self._poses, self.pose_quaternions = read_tum(self.poses_path)
         else:
-            self.times, self._poses = None, read_kitti_poses(self.poses_path)
+            self.times = None
+            self._poses, self.pose_quaternions = orthonormal_poses(
+                read_kitti_poses(self.poses_path), self.poses_path)
         if len(self._poses) != len(self.scan_paths):
             raise DataError(
                 f"{self.poses_path}: holds {len(self._poses)} poses for {len(self.scan_paths)}"

@@ -59,6 +59,50 @@ def read_kitti_poses(path: Path) -> np.ndarray:
     return out
 
 
+# How far a pose file's rotation may be from orthonormal before it is refused rather than
+# corrected: KITTI's 7-digit text is ~1e-6 off; a scaled or sheared matrix is a wrong file.
+MAX_ORTHONORMAL_ERROR = 1e-3
+
+
+def rotation_matrices(quats: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices from (N, 4) x, y, z, w quaternions.
+
+    Every pose panomap reads goes through this one conversion (text poses after
+    :func:`orthonormal_poses`, TUM files, a recording's /tf), so a pose read from a text file and
+    the same pose read back from a recording that stores its quaternion are the same bits.
+    """
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(np.asarray(quats, np.float64).reshape(-1, 4)).as_matrix()
+
+
+def orthonormal_poses(poses: np.ndarray, where: Path | str) -> tuple[np.ndarray, np.ndarray]:
+    """``poses`` with each rotation replaced by the nearest true rotation, and its quaternion.
+
+    Returns ``(poses (N, 4, 4), quats (N, 4) x, y, z, w)`` with ``poses[:, :3, :3] ==
+    rotation_matrices(quats)`` bit for bit; translations are kept as they are. The quaternion is
+    what a recording stores (``panomap convert``), so the recording maps to the same bits.
+    """
+    from scipy.spatial.transform import Rotation
+
+    poses = np.array(poses, dtype=np.float64).reshape(-1, 4, 4)
+    if not len(poses):
+        return poses, np.zeros((0, 4))
+    rot = poses[:, :3, :3]
+    det = np.linalg.det(rot)
+    gram = np.abs(np.swapaxes(rot, 1, 2) @ rot - np.eye(3)).max(axis=(1, 2))
+    bad = (det <= 0) | (gram > MAX_ORTHONORMAL_ERROR)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise DataError(f"{where}: the pose of scan {i} has a rotation part that is not a "
+                        f"rotation (determinant {det[i]:.4g}, max |R^T R - I| = {gram[i]:.2g}).")
+    quats = Rotation.from_matrix(rot).as_quat()
+    out = poses.copy()
+    out[:, :3, :3] = rotation_matrices(quats)
+    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    return out, quats
+
+
 def write_kitti_poses(path: Path, poses: np.ndarray) -> None:
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
     lines = [" ".join(f"{v:.9e}" for v in p[:3, :4].ravel()) for p in poses]
@@ -67,8 +111,13 @@ def write_kitti_poses(path: Path, poses: np.ndarray) -> None:
 
 def read_tum_poses(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(timestamps (N,), poses (N, 4, 4)) from a TUM file: ``t tx ty tz qx qy qz qw``."""
-    from scipy.spatial.transform import Rotation
+    times, poses, _ = read_tum(path)
+    return times, poses
 
+
+def read_tum(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(timestamps (N,), poses (N, 4, 4), unit quaternions (N, 4) x, y, z, w) from a TUM file;
+    ``poses[:, :3, :3] == rotation_matrices(quats)`` bit for bit."""
     path = Path(path)
     rows = []
     for lineno, words in _rows(path):
@@ -81,11 +130,12 @@ def read_tum_poses(path: Path) -> tuple[np.ndarray, np.ndarray]:
     norms = np.linalg.norm(quat, axis=1)
     if np.any(norms < 1e-9):
         raise DataError(f"{path}: holds a zero quaternion.")
+    quat = quat / norms[:, None]
     poses = np.tile(np.eye(4), (len(data), 1, 1))
     if len(data):
-        poses[:, :3, :3] = Rotation.from_quat(quat / norms[:, None]).as_matrix()
+        poses[:, :3, :3] = rotation_matrices(quat)
     poses[:, :3, 3] = data[:, 1:4]
-    return data[:, 0], poses
+    return data[:, 0], poses, quat
 
 
 def write_tum_poses(path: Path, times: np.ndarray, poses: np.ndarray) -> None:

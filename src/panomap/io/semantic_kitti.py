@@ -19,6 +19,7 @@ from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
     camera_from_lidar_poses,
     lidar_from_camera_poses,
+    orthonormal_poses,
     read_calib,
     read_kitti_poses,
     write_calib_file,
@@ -85,10 +86,12 @@ class SemanticKittiSequence(ScanFiles):
                 self.label_paths.append(None)
         self.calib = read_calib(self.seq_dir / "calib.txt")
         self.tr_cam_from_velo = self.calib["Tr"]
-        self._poses = self._read_poses()
+        self._poses, self.pose_quaternions = self._read_poses()
         self.times = self._read_times()
 
-    def _read_poses(self) -> np.ndarray:
+    def _read_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-from-LiDAR poses, their rotations made orthonormal (KITTI's text holds 7 digits),
+        and those rotations' quaternions, which ``panomap convert`` writes to /tf."""
         path = self.seq_dir / "poses.txt"
         if not path.is_file():
             raise DataError(f"{path}: the poses file is missing.")
@@ -98,7 +101,7 @@ class SemanticKittiSequence(ScanFiles):
                 f"{path}: holds {len(cam)} poses for {len(self.scan_paths)} scans;"
                 " there must be exactly one pose per scan."
             )
-        return lidar_from_camera_poses(cam, self.tr_cam_from_velo)
+        return orthonormal_poses(lidar_from_camera_poses(cam, self.tr_cam_from_velo), path)
 
     def _read_times(self) -> np.ndarray | None:
         path = self.seq_dir / "times.txt"

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from panomap.errors import DataError
+from panomap.io.poses import rotation_matrices
 
 
 @dataclass
@@ -30,7 +31,7 @@ class Edge:
         """(N, 4, 4) parent-from-child at ``stamps``."""
         n = len(stamps)
         out = np.tile(np.eye(4), (n, 1, 1))
-        mats = Rotation.from_quat(self.quat).as_matrix()
+        mats = rotation_matrices(self.quat)  # as the text-pose readers do: see convert
         if self.times is None:
             out[:, :3, :3], out[:, :3, 3] = mats[-1], self.trans[-1]
             return out
