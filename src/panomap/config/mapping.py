@@ -1,0 +1,197 @@
+"""The sections that ``panomap map`` trains with: the data, the poses (odometry), the scene's
+bounds, the model, what an iteration samples, the losses, the training loop and the tiles.
+
+Each section belongs to one concern; the owning package documents what its fields do.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from panomap.config.section import Section
+
+
+class DataConfig(Section):
+    min_range_m: float = Field(1.5, ge=0.0, description="Drop returns closer than this (ego car).")
+    max_range_m: float = Field(80.0, gt=0.0, description="Drop returns farther than this.")
+    remove_dynamic: bool = Field(True, description="Drop outliers (raw 1) and moving classes.")
+    max_scans: int | None = Field(None, ge=1, description="Use only the first N scans.")
+
+
+class OdometryConfig(Section):
+    """``map --odometry kiss-icp``: poses estimated from the scans (see panomap.odometry)."""
+
+    min_range_m: float = Field(1.5, ge=0.0, description="KISS-ICP ignores closer returns.")
+    max_range_m: float = Field(80.0, gt=0.0, description="KISS-ICP ignores farther returns.")
+    voxel_size_m: float | None = Field(
+        None, gt=0.0, description="KISS-ICP's map voxel; None = max_range_m / 100, as it does.")
+    deskew: bool = Field(False, description="Motion-compensate with per-point times (needs "
+                         "them; simulated and KITTI scans are already deskewed).")
+    max_correction_m: float = Field(
+        2.0, gt=0.0, description="A scan whose ICP result moves further than this from the "
+        "constant-velocity guess did not converge.")
+    max_correction_deg: float = Field(20.0, gt=0.0, description="The same, in rotation.")
+    min_points: int = Field(100, ge=1, description="Fewer returns in range: cannot register.")
+
+
+class SceneConfig(Section):
+    bounds_min_m: tuple[float, float, float] | None = Field(
+        None, description="G_min; None = from the poses minus max_range_m."
+    )
+    bounds_max_m: tuple[float, float, float] | None = Field(
+        None, description="G_max; None = from the poses plus max_range_m."
+    )
+
+
+class ModelConfig(Section):
+    """The scene model: an encoding feeding an SDF MLP and a parallel semantic MLP."""
+
+    encoding: Literal["fourier", "positional", "learnable_fourier", "none", "hash_grid",
+                      "sparse_grid"] = "fourier"
+    fourier_sigma: float = Field(
+        8.0, gt=0.0, description="Std of B in cycles per unit of the normalised cube [-1,1]^3."
+    )
+    num_frequencies: int = Field(128, ge=1, description="Rows m of B.")
+    positional_levels: int = Field(10, ge=1)
+    hidden_dim: int = Field(256, ge=1, description="Width of the SDF MLP.")
+    num_hidden_layers: int = Field(4, ge=1, description="Hidden layers of the SDF MLP.")
+    semantic_hidden_dim: int = Field(256, ge=1, description="Width of the semantic MLP.")
+    semantic_num_hidden_layers: int = Field(4, ge=1, description="Hidden layers, semantic MLP.")
+    activation: Literal["relu", "sine"] = "relu"
+    num_classes: int = Field(20, ge=2)
+    # Local-feature encodings (hash_grid, sparse_grid): see panomap.scene.hash_grid / sparse_grid.
+    grid_levels: int = Field(10, ge=1, description="Resolution levels of the feature grid.")
+    grid_coarsest_cell_m: float = Field(3.2, gt=0.0, description="Cell size of the coarsest level.")
+    grid_finest_cell_m: float = Field(0.1, gt=0.0, description="Cell size of the finest level.")
+    grid_log2_table_size: int = Field(17, ge=8, le=24, description="Rows per level, log2.")
+    grid_features_per_level: int = Field(2, ge=1, description="Features per grid node.")
+    grid_sparse_band_m: float = Field(
+        0.3, gt=0.0, description="sparse_grid: allocate nodes this far along the normals."
+    )
+    save_dtype: Literal["float32", "float16"] = Field(
+        "float32", description="Precision of the saved grid features (the query map's size)."
+    )
+
+
+class SamplingConfig(Section):
+    """What one training iteration sees (see panomap.scene.sampling)."""
+
+    keyframe_every: int = Field(3, ge=1, description="Every n-th scan is a keyframe.")
+    surface_points_per_iter: int = Field(140_000, ge=1, description="N_g of the paper.")
+    instance_points_per_iter: int = Field(
+        6_000, ge=0, description="n_o: of the N_g, drawn near instance classes."
+    )
+    instance_train_ids: tuple[int, ...] = Field(
+        (1, 2, 3, 4, 5, 16, 18, 19),
+        description="Train ids of 'instances' (vehicles, trunk, pole, traffic-sign).",
+    )
+    instance_radius_m: float = Field(0.5, ge=0.0, description="Vicinity of an instance point.")
+    off_surface_points_per_iter: int | None = Field(
+        None, ge=0, description="Off-surface points per iteration; None = as many as N_g."
+    )
+    replay_old_fraction: float = Field(0.75, ge=0.0, le=1.0)
+    off_surface_global: float = Field(0.55, ge=0.0, le=1.0, description="lambda_g")
+    off_surface_local: float = Field(0.35, ge=0.0, le=1.0, description="lambda_l")
+    off_surface_near: float = Field(0.10, ge=0.0, le=1.0, description="lambda_n")
+    near_surface_sigma_m: float = Field(
+        0.1,
+        gt=0.0,
+        description="sigma_h in world METRES: near-surface offsets h ~ N(0, sigma_h) per axis.",
+    )
+    keyframe_voxel_size_m: float | None = Field(
+        None, gt=0.0, description="Keep one return per voxel of a keyframe; None = all returns."
+    )
+    normal_knn: int = Field(16, ge=3, description="Neighbours for per-scan Open3D normals.")
+    normal_radius_m: float = Field(1.0, gt=0.0, description="Max radius for normals.")
+    replay_voxel_size_m: float = Field(0.2, gt=0.0)
+    replay_points_per_voxel: int = Field(4, ge=1, description="Reservoir size per voxel.")
+    replay_max_points: int = Field(2_000_000, ge=1, description="Hard cap of the replay memory.")
+    ray_near_samples: int = Field(0, ge=0, description="Ray samples near each hit (0 = off).")
+    ray_free_samples: int = Field(0, ge=0, description="Free-space ray samples per hit.")
+    ray_near_sigma_m: float = Field(0.15, gt=0.0, description="Std of the near ray offsets.")
+    ray_behind_samples: int = Field(0, ge=0, description="Ray samples behind each hit.")
+    ray_behind_m: float = Field(0.6, gt=0.0, description="How far behind the hit they reach.")
+    ray_points_per_iter: int | None = Field(
+        None, ge=1, description="Surface points whose rays are sampled; None = all of N_g."
+    )
+    ray_normal_correction: bool = Field(
+        False, description="Near targets = offset x |cos| to the normal (tangent-plane distance)."
+    )
+
+    @model_validator(mode="after")
+    def _fractions_sum_to_one(self) -> SamplingConfig:
+        total = self.off_surface_global + self.off_surface_local + self.off_surface_near
+        if abs(total - 1.0) > 1e-6:
+            raise ValueError(
+                "off_surface_global + off_surface_local + off_surface_near must be 1, "
+                f"not {total:g}"
+            )
+        return self
+
+
+class LossConfig(Section):
+    """Weights of eq. (14); SDF values enter the losses in metres."""
+
+    eikonal_weight: float = Field(1.0, ge=0.0)
+    eikonal_points_per_iter: int | None = Field(
+        None, ge=0, description="Off-surface points that get the eikonal term; None = all."
+    )
+    surface_weight: float = Field(3.0, ge=0.0, description="Per metre of |F| on the surface.")
+    normal_weight: float = Field(1.0, ge=0.0)
+    off_surface_weight: float = Field(0.1, ge=0.0)
+    off_surface_alpha_per_m: float = Field(
+        50.0, gt=0.0, description="alpha of psi = exp(-alpha |F|), F in metres."
+    )
+    semantic_weight: float = Field(0.1, ge=0.0)
+    ray_weight: float = Field(0.0, ge=0.0, description="BCE on the ray samples (SHINE/PIN-SLAM).")
+    ray_sigmoid_scale_m: float = Field(
+        0.08, gt=0.0, description="s of the BCE between sigmoid(F/s) and sigmoid(target/s)."
+    )
+    gradient: Literal["analytic", "finite_difference"] = Field(
+        "analytic", description="SDF gradient for the eikonal/normal terms (FD: no 2nd backward)."
+    )
+    finite_difference_step_m: float = Field(0.05, gt=0.0, description="Central-difference step.")
+    normal_points_per_iter: int | None = Field(
+        None, ge=0, description="Surface points that get the normal term; None = all."
+    )
+
+
+class TrainConfig(Section):
+    iterations_per_keyframe: int = Field(30, ge=1, description="The paper's 'epochs'.")
+    final_iterations: int = Field(
+        0, ge=0, description="Extra iterations over the whole replay memory after the stream."
+    )
+    learning_rate: float = Field(1e-4, gt=0.0)
+    checkpoint_every_keyframes: int = Field(10, ge=1)
+    seed: int = 0
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    num_threads: int | None = Field(None, ge=1, description="torch CPU threads; None = torch's.")
+    export_points_voxel_m: float | None = Field(
+        None, gt=0.0, description="Map points kept in the query map: one per voxel; None = all."
+    )
+
+
+class TilesConfig(Section):
+    """Spatial tiles of one map (see panomap.tiles); ``size_m: null`` is one untiled model."""
+
+    size_m: float | None = Field(None, gt=0.0, description="Side of a square xy tile; None = off.")
+    overlap_m: float = Field(
+        10.0, ge=0.0, description="Each tile trains on points up to this far beyond its core."
+    )
+    origin_m: tuple[float, float] = Field(
+        (0.0, 0.0), description="A tile corner; the grid is anchored in the world, not the drive."
+    )
+    min_points: int = Field(
+        200, ge=1, description="A keyframe trains a tile when this many of its points fall in it."
+    )
+    z_margin_m: float = Field(2.0, ge=0.0, description="Tile box = surveyed z range +- this.")
+    max_retries: int = Field(3, ge=0, description="Ray retries of a tile whose worker died.")
+
+    @model_validator(mode="after")
+    def _overlap_fits(self) -> TilesConfig:
+        if self.size_m is not None and self.overlap_m > self.size_m / 2:
+            raise ValueError(f"overlap_m ({self.overlap_m:g}) must be at most half of size_m "
+                             f"({self.size_m:g})")
+        return self
