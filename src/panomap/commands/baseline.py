@@ -75,10 +75,10 @@ def siren_command(
 
     from panomap.baseline.siren import run_siren_baseline
     from panomap.eval.table import print_results
-    from panomap.run import _timestamped
+    from panomap.run import timestamped_dir
 
     cfg = options.resolve(config or "cpu", sets)
-    out_dir = out if out is not None else _timestamped(Path("results"), "siren-")
+    out_dir = out if out is not None else timestamped_dir(Path("results"), "siren-")
     res = run_siren_baseline(data, cfg, out_dir, sequence, gt, resume=resume,
                              overwrite=overwrite or out is None)
     if "paper" in res:

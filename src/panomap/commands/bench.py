@@ -32,7 +32,7 @@ def paper(
     """Tables I-IV (sampling, encodings, memory, reconstruction) with the paper's numbers."""
     from panomap.bench.paper import run_paper_bench
     from panomap.errors import DataError
-    from panomap.run import _timestamped
+    from panomap.run import timestamped_dir
 
     if data is not None and not (Path(data) / "ground_truth" / "points.ply").is_file():
         raise DataError(f"{data}: has no ground_truth/points.ply; the tables need a simulated "
@@ -52,7 +52,7 @@ def paper(
             raise ConfigError(f"--growth-scans must be positive counts like 100,300,1000, not "
                               f"'{growth_scans}'.")
         settings = replace(settings, growth_scans=counts)
-    out_dir = out if out is not None else _timestamped(Path("results"), "bench-paper-")
+    out_dir = out if out is not None else timestamped_dir(Path("results"), "bench-paper-")
     run_paper_bench(out_dir, data=data, quick=quick, settings=settings, growth=not no_growth,
                     tables_only=tables_only)
 

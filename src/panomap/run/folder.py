@@ -1,4 +1,4 @@
-"""A run folder and the stages that fill it: ``Run``.
+"""A run folder's layout, its config, its data source and its JSON: ``RunFolder``.
 
 This is the one place that names the files of a run folder::
 
@@ -15,23 +15,16 @@ This is the one place that names the files of a run folder::
     RUN/tsdf/                the TSDF baseline, itself laid out as a run (mesh/, metrics.json)
     RUN/render_<name>.png    pictures
 
-A Python user does what the commands do in a few lines::
-
-    from panomap import Run
-    run = Run.create("runs/small", data="small-city")
-    run.train()
-    run.mesh()
-    print(run.evaluate()["paper"]["fscore"])
+The stages that fill it are :class:`panomap.run.Run`'s (:mod:`panomap.run.stages`).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import time
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from panomap.config import Config, dump_config, load_config
 from panomap.errors import DataError
@@ -42,8 +35,8 @@ RESULTS = Path("results")
 _READER_OPTIONS = ("topic", "base_frame", "sensor_frame", "odom_topic")
 
 
-class Run:
-    """A run folder: its layout, its config, its data source and its stages."""
+class RunFolder:
+    """A run folder: its layout, its config and its data source (the stages are ``Run``'s)."""
 
     def __init__(self, root: str | Path):
         from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME
@@ -65,14 +58,14 @@ class Run:
         self.tiles_dir = self.root / "tiles"  # of scene_model.pt: one folder per tile
 
     def __repr__(self) -> str:
-        return f"Run({str(self.root)!r})"
+        return f"{type(self).__name__}({str(self.root)!r})"
 
     def render_path(self, name: str) -> Path:
         return self.root / f"render_{name}.png"
 
-    def baseline(self, name: str) -> Run:
+    def baseline(self, name: str) -> Self:
         """A baseline's folder inside this run, laid out like one (mesh/, metrics.json)."""
-        return Run(self.root / name)
+        return type(self)(self.root / name)
 
     # --- making and opening --------------------------------------------------------------------
     @classmethod
@@ -80,14 +73,14 @@ class Run:
                data: str | Path | None = None, sequence: str = "00",
                dataloader: str | None = None, overwrite: bool = False,
                base: Path = RESULTS, latest: bool = True, prefix: str = "",
-               data_options: dict[str, Any] | None = None) -> Run:
+               data_options: dict[str, Any] | None = None) -> Self:
         """A new run in ``out`` (default ``results/<timestamp>/``, which ``results/latest`` then
         points at unless not ``latest``), with its config and data source recorded.
 
         A folder that already holds a run is refused unless ``overwrite``: training into it would
         leave the old mesh, metrics and instances next to a new model.
         """
-        run = cls(out if out is not None else _timestamped(base, prefix))
+        run = cls(out if out is not None else timestamped_dir(base, prefix))
         run.check_links()
         if run.holds_results() and not overwrite:
             raise DataError(f"{run.root}: already holds a run; pass --overwrite to replace it, "
@@ -103,7 +96,7 @@ class Run:
         return run
 
     @classmethod
-    def open(cls, root: str | Path) -> Run:
+    def open(cls, root: str | Path) -> Self:
         run = cls(root)
         if not run.root.is_dir():
             raise DataError(f"{run.root}: run folder does not exist.")
@@ -225,8 +218,8 @@ class Run:
                             "data path, sequence, dataloader and reader options as strings).")
         return info
 
-    # --- stages ---------------------------------------------------------------------------------
     def require_model(self) -> None:
+        """Refuse a run that has no trained map (or names the old pickle format it has)."""
         from panomap.scene.checkpoint import load_state
 
         if not self.scene_model.is_file() and (self.root / "scene_model.pt").is_file():
@@ -235,142 +228,8 @@ class Run:
             raise DataError(f"{self.root}: has no {self.scene_model.name}; train it first with "
                             "`panomap map`.")
 
-    def train(self, dataset=None, device: str | None = None, resume: bool = False,
-              force: bool = False, progress: bool = True, callbacks: tuple = ()) -> dict:
-        """Train the scene model (from the checkpoint when ``resume``); writes map_summary.json
-        and the loss history with its plot. ``callbacks`` join ``Trainer.callbacks`` (the live
-        viewer is one). A resumed checkpoint must have been trained with the same config unless
-        ``force``; the run folder is locked against a second writer meanwhile."""
-        from panomap.device import pick_device
-        from panomap.runlock import run_lock
-        from panomap.scene.checkpoint import LEGACY_CHECKPOINT_NAME
-        from panomap.scene.trainer import Trainer
-        from panomap.viz.loss import LossHistory
 
-        with run_lock(self.root):
-            cfg = self.config
-            dev = pick_device(device or cfg.train.device)
-            data = dataset if dataset is not None else self.dataset()
-            trainer = Trainer(cfg, data, self.root, dev)
-            # An old checkpoint.pt alone is named by load_checkpoint, not silently retrained.
-            if resume and (self.checkpoint.is_file()
-                           or (self.root / LEGACY_CHECKPOINT_NAME).is_file()):
-                trainer.load_checkpoint(self.checkpoint, force=force)
-            history = LossHistory(self.loss_json, self.loss_png, cfg.loss)
-            trainer.callbacks.extend([history, *callbacks])
-            t0 = time.perf_counter()
-            summary = trainer.run(progress=progress)
-            history.save()
-            summary["wall_s"] = time.perf_counter() - t0
-            summary["device"] = str(dev)
-            self.write_json(self.map_summary, summary)
-        return summary
-
-    def train_tiles(self, data: str | Path | None = None, sequence: str = "00",
-                    dataloader: str | None = None, device: str | None = None,
-                    resume: bool = False, workers: int | None = None,
-                    ray_address: str | None = None, storage: str | Path | None = None,
-                    progress: bool = True, **kwargs) -> dict:
-        """Train a tiled map (``tiles.size_m`` of the config), in this process or as ``workers``
-        Ray tasks; writes tiles.json, one folder per tile and map_summary.json. ``resume``
-        continues the run's own tile index and maps keyframes that arrived since."""
-        from panomap.device import pick_device
-        from panomap.tiles.runner import map_tiled
-
-        cfg = self.config
-        data = data if data is not None else self.data_path
-        dev = str(pick_device(device or cfg.train.device))
-        return map_tiled(cfg, Path(data), self.root, dev, sequence, dataloader, resume=resume,
-                         workers=workers, ray_address=ray_address,
-                         storage=Path(storage) if storage is not None else None,
-                         progress=progress, **kwargs)
-
-    def mesh(self, mesh_cfg=None, device: str | None = None, progress: bool = True):
-        """Write RUN/mesh/scene.ply; returns the :class:`panomap.mesh.scene_mesh.SceneMesh`."""
-        from panomap.mesh.scene_mesh import mesh_scene
-
-        self.require_model()
-        cfg = mesh_cfg if mesh_cfg is not None else self.config.mesh
-        return mesh_scene(self._scene(device), cfg, self.mesh_path, progress=progress)
-
-    def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
-                 device: str | None = None) -> dict:
-        """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json."""
-        from panomap.eval.scene import evaluate_scene
-
-        self.require_model()
-        if not self.mesh_path.is_file():
-            raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
-                            "first.")
-        cfg = eval_cfg if eval_cfg is not None else self.config.eval
-        out = evaluate_scene(self._scene(device), self.scene_model, self.mesh_path,
-                             self.ground_truth(gt), cfg)
-        self.write_json(self.metrics, out)
-        return out
-
-    def complete_instances(self, dataset=None, cfg: Config | None = None, cars=None,
-                           device: str | None = None, progress: bool = True):
-        """Complete the cars with the category prior; writes instances/ and mesh/panoptic.ply.
-
-        Uses ``cfg`` (default the run's config): its instance section, its keyframes, its
-        ``train.num_threads`` and (unless ``device``) its ``train.device``, so the fits run
-        with the threads and on the device training had.
-        """
-        from panomap.device import pick_device
-        from panomap.instance.pipeline import run_instances
-
-        cfg = cfg if cfg is not None else self.config
-        if cfg.train.num_threads:
-            import torch
-
-            torch.set_num_threads(cfg.train.num_threads)
-        return run_instances(self.root, dataset if dataset is not None else self.dataset(),
-                             cfg.instance, cfg.sampling.keyframe_every, cars=cars,
-                             progress=progress, device=pick_device(device or cfg.train.device))
-
-    def tsdf_baseline(self, voxel_m: float = 0.1, gt: str | Path | None = None,
-                      out: Run | None = None, progress: bool = True) -> dict | None:
-        """Fuse the run's data with the TSDF baseline into ``out`` (default RUN/tsdf/) and score
-        it when a ground truth is known; returns its metrics (None without a ground truth)."""
-        from panomap.baseline.run import run_tsdf_baseline
-
-        out = out if out is not None else self.baseline("tsdf")
-        try:
-            gt_dir = self.ground_truth(gt)
-        except DataError:
-            gt_dir = None
-        metrics = run_tsdf_baseline(self.dataset(), self.config, voxel_m, out.mesh_path,
-                                    gt_dir, progress=progress)
-        if metrics is not None:
-            out.write_json(out.metrics, metrics)
-        return metrics
-
-    def render(self, panoptic: bool = False, out: Path | None = None, title: str = "") -> Path:
-        """A PNG of RUN/mesh/scene.ply (or the panoptic mesh, completed cars coloured one by
-        one), bird's-eye with a scale bar and oblique, with a class legend; default
-        RUN/render_scene.png or RUN/render_panoptic.png."""
-        from panomap.viz.render import render_panoptic, render_ply
-
-        if panoptic:
-            if not self.panoptic_path.is_file():
-                raise DataError(f"{self.panoptic_path}: does not exist; run `panomap instances "
-                                f"{self.root}` first.")
-            return render_panoptic(self.panoptic_path, out or self.render_path("panoptic"),
-                                   title or f"panoptic map: {self.root}")
-        if not self.mesh_path.is_file():
-            raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
-                            "first.")
-        return render_ply(self.mesh_path, out or self.render_path("scene"),
-                          title or f"semantic mesh: {self.root}")
-
-    def _scene(self, device: str | None):
-        from panomap.device import pick_device
-        from panomap.scene import SceneMap
-
-        return SceneMap.load(self.root, pick_device(device or self.config.train.device))
-
-
-def _timestamped(base: Path, prefix: str = "") -> Path:
+def timestamped_dir(base: Path, prefix: str = "") -> Path:
     """``base/<prefix><timestamp>``, created; two runs started in the same second get ``_2`` and
     so on, never one shared folder."""
     stamp = prefix + datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
