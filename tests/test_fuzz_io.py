@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -117,31 +118,20 @@ def _valid_scan_bytes(d: Path, fmt: str, draw) -> bytes:
     return path.read_bytes()
 
 
+@pytest.mark.parametrize("fmt", ["ply", "pcd"])
 @FUZZ
 @given(st.data())
-def test_ply_scans(data):
+def test_scan_files(fmt, data):
+    """A mutated PLY or PCD scan reads as finite points or is named, nothing else."""
     with scratch() as d:
-        raw = mutate(_valid_scan_bytes(d, "ply", data.draw), data.draw)
-        path = d / "000000.ply"
+        raw = mutate(_valid_scan_bytes(d, fmt, data.draw), data.draw)
+        path = d / f"000000.{fmt}"
         path.write_bytes(raw)
         out = reads_or_names(lambda: read_scan_file(path), path)
         if out is not None:
             points, remission, semantic, _ = out
             assert points.shape == (len(remission), 3) and np.isfinite(points).all()
             assert semantic is None or semantic.shape == (len(points),)
-
-
-@FUZZ
-@given(st.data())
-def test_pcd_scans(data):
-    with scratch() as d:
-        raw = mutate(_valid_scan_bytes(d, "pcd", data.draw), data.draw)
-        path = d / "000000.pcd"
-        path.write_bytes(raw)
-        out = reads_or_names(lambda: read_scan_file(path), path)
-        if out is not None:
-            points, remission, _, _ = out
-            assert points.shape == (len(remission), 3) and np.isfinite(points).all()
 
 
 @FUZZ

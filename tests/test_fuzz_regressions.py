@@ -26,7 +26,7 @@ def test_run_json_that_is_binary_not_an_object_or_too_deep(tmp_path, raw):
     ("pcd", b"POINTS 50", b"POINTS 900000000000"), ("pcd", b"WIDTH 50", b"WIDTH 900000000000"),
     ("ply", b"element vertex 50", b"element vertex 900000000000")])
 def test_a_scan_header_declaring_more_points_than_the_file_holds(tmp_path, fmt, old, new):
-    """Found by test_pcd_scans: Open3D sized its buffers from such a header, allocated ~21 GB
+    """Found by test_scan_files[pcd]: Open3D sized its buffers from such a header, allocated ~21 GB
     and the OOM killer ended the test run; now the header is checked against the file size."""
     import numpy as np
 
@@ -41,7 +41,7 @@ def test_a_scan_header_declaring_more_points_than_the_file_holds(tmp_path, fmt, 
 
 
 def test_a_pcd_header_with_an_unknown_field_type(tmp_path):
-    """Found by test_pcd_scans: Open3D's RuntimeError 'Unsupported data type' escaped."""
+    """Found by test_scan_files[pcd]: Open3D's RuntimeError 'Unsupported data type' escaped."""
     import numpy as np
 
     from panomap.io.folder import read_scan_file, write_folder_scan

@@ -14,19 +14,15 @@ baseline_app = typer.Typer(help="Baselines scored by the same evaluation.", no_a
 
 @baseline_app.command("tsdf")
 def tsdf_command(
-    data: Annotated[Path, typer.Argument(help="A dataset root (SemanticKITTI layout or folder).")],
+    data: options.Data,
     voxel_m: Annotated[float, typer.Option("--voxel-m", help="TSDF voxel size.")] = 0.1,
     out: Annotated[Path | None, typer.Option(
         "--out", "-o", help="Output folder (default results/tsdf-<time>/).")] = None,
-    sequence: Annotated[str, typer.Option("--sequence", "-s", help="Sequence to fuse.")] = "00",
+    sequence: options.Sequence = "00",
     config: options.Config = None,
     sets: options.Set = None,
-    gt: Annotated[
-        Path | None, typer.Option("--gt", help="Ground truth (default DATA/ground_truth).")
-    ] = None,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Replace what --out already holds.")
-    ] = False,
+    gt: options.GroundTruth = None,
+    overwrite: options.Overwrite = False,
 ) -> None:
     """Fuse the keyframes with Open3D's VoxelBlockGrid TSDF, mesh and evaluate it.
 
@@ -50,21 +46,17 @@ def tsdf_command(
 
 @baseline_app.command("siren")
 def siren_command(
-    data: Annotated[Path, typer.Argument(help="A dataset root (SemanticKITTI layout or folder).")],
+    data: options.Data,
     out: Annotated[Path | None, typer.Option(
         "--out", "-o", help="Output folder (default results/siren-<time>/).")] = None,
-    sequence: Annotated[str, typer.Option("--sequence", "-s", help="Sequence to fit.")] = "00",
+    sequence: options.Sequence = "00",
     config: options.Config = None,
     sets: options.Set = None,
-    gt: Annotated[
-        Path | None, typer.Option("--gt", help="Ground truth (default DATA/ground_truth).")
-    ] = None,
+    gt: options.GroundTruth = None,
     resume: Annotated[bool, typer.Option(
         "--resume", help="Keep a finished training in --out, or continue its checkpoint.")
     ] = False,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Replace what --out already holds.")
-    ] = False,
+    overwrite: options.Overwrite = False,
 ) -> None:
     """Fit SIREN (one sine MLP, SIREN's losses, no semantics) to the same points; mesh, score.
 

@@ -12,8 +12,8 @@ from panomap.commands import options, recording
 
 
 def map_command(
-    data: Annotated[Path, typer.Argument(help="A SemanticKITTI root or a folder of scans.")],
-    sequence: Annotated[str, typer.Option("--sequence", "-s", help="Sequence to map.")] = "00",
+    data: options.Data,
+    sequence: options.Sequence = "00",
     config: options.Config = None,
     sets: options.Set = None,
     out: Annotated[
@@ -22,9 +22,7 @@ def map_command(
     resume: Annotated[
         bool, typer.Option("--resume", help="Continue the run in --out from its checkpoint.")
     ] = False,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Replace the run already in --out.")
-    ] = False,
+    overwrite: options.Overwrite = False,
     device: options.Device = None,
     dataloader: Annotated[
         str | None, typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti, "

@@ -1,4 +1,5 @@
-"""Options every command shares: ``--config``, ``--set section.key=value`` and ``--device``."""
+"""Options the commands share: ``--config``, ``--set section.key=value``, ``--device``, DATA,
+``--sequence``, ``--gt``, ``--overwrite``, ``--quiet``."""
 
 from __future__ import annotations
 
@@ -21,6 +22,13 @@ Device = Annotated[
     str | None, typer.Option("--device", help="auto, cpu or cuda (default: the config's).")
 ]
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")]
+Data = Annotated[Path, typer.Argument(
+    help="A dataset: a SemanticKITTI root, a folder of scans or a recording.")]
+Sequence = Annotated[str, typer.Option("--sequence", "-s", help="The SemanticKITTI sequence.")]
+GroundTruth = Annotated[Path | None, typer.Option(
+    "--gt", help="Ground truth (default DATA/ground_truth).")]
+Overwrite = Annotated[bool, typer.Option(
+    "--overwrite", help="Replace what --out already holds.")]
 RunDir = Annotated[Path, typer.Argument(help="A run folder written by `panomap map`.")]
 
 
