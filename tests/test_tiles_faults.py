@@ -27,6 +27,8 @@ def die_once_mid_tile(job: TileJob) -> dict:
     """Train the tile, but the first attempt at x0_y0 SIGKILLs its own worker process as soon as
     the trainer has checkpointed a keyframe (the marker file remembers the attempt)."""
     marker = Path(job.tile_dir) / "killed_once"
+    Path(job.tile_dir).mkdir(parents=True, exist_ok=True)
+    (Path(job.tile_dir) / "worker_nice").write_text(str(os.nice(0)))
     if job.tid == "x0_y0" and not marker.exists():
         Path(job.tile_dir).mkdir(parents=True, exist_ok=True)
         marker.touch()
@@ -61,6 +63,9 @@ def test_a_ray_worker_killed_mid_tile_is_retried(tiny_city, tmp_path):
     # The retry picked the tile up from the checkpoint the killed worker left behind.
     assert s["per_tile"]["x0_y0"]["resumed_at_keyframe"] >= 1
     assert s["per_tile"]["x-1_y0"]["resumed_at_keyframe"] == 0
+    # Ray's default would start the workers 15 nice levels below this process.
+    for t in BORDER_TILES:
+        assert int((run / "tiles" / t / "worker_nice").read_text()) == os.nice(0)
 
 
 def test_a_job_killed_with_sigkill_resumes_without_retraining_finished_tiles(tiny_city, tmp_path):

@@ -73,9 +73,13 @@ def _start_local(ray, workers: int, attempts: int = 2) -> None:
     for attempt in range(1, attempts + 1):
         before = _children()
         try:
-            # A small object store: tasks exchange only job descriptions and summaries.
+            # A small object store: tasks exchange only job descriptions and summaries. Ray
+            # starts its workers 15 nice levels below the driver, which suits a cluster's
+            # background jobs, but here the tiles are the job: on a busy machine they got ~5 %
+            # of a core. Worker niceness 0 gives them the driver's own priority.
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                     object_store_memory=100 * 2**20, configure_logging=False)
+                     object_store_memory=100 * 2**20, configure_logging=False,
+                     _system_config={"worker_niceness": 0})
             return
         except Exception as err:  # Ray raises a bare Exception for a node that timed out
             ray.shutdown()
