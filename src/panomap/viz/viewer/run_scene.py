@@ -23,7 +23,6 @@ from panomap.viz.viewer.scene import (
     add_replay,
     add_trajectory,
     base_meta,
-    layer_arrays,
 )
 
 
@@ -71,7 +70,7 @@ def trajectory(dataset, keyframe_every: int, max_scans: int | None):
 
 
 def semantic_scene(run: Run) -> ViewScene:
-    """The scene with only its semantic mesh (what the demo's renders draw, too)."""
+    """The scene with only its semantic mesh."""
     from panomap.mesh.ply import read_semantic_ply
 
     scene = ViewScene(base_meta(f"panomap: {run.root.resolve().name}"))
@@ -118,12 +117,3 @@ def run_scene(run_dir: Path, data: Path | None = None, gt: Path | None = None,
         add_loss(scene, run.read_json(run.loss_json))
     return scene
 
-
-def render_run(run_dir: Path, out_png: Path, title: str = "") -> Path:
-    """The demo's PNG of a run's semantic mesh, drawn from the viewer's scene description (the
-    same faces, classes and palette the page shows), by :func:`panomap.viz.render.render_views`."""
-    from panomap.viz.render import render_views
-
-    scene = semantic_scene(check_viewable(run_dir))
-    v, f, c = layer_arrays(scene, "semantic")
-    return render_views(v, f, c, out_png, title)

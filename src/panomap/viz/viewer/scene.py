@@ -93,15 +93,6 @@ def add_mesh_layer(scene: ViewScene, prefix: str, vertices: np.ndarray, faces: n
     return layer
 
 
-def layer_arrays(scene: ViewScene, prefix: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A mesh layer's vertices (V, 3), faces (F, 3) and colours (V, 3 uint8), unshaded."""
-    a = scene.arrays
-    return (a[f"{prefix}_pos"].reshape(-1, 3).astype(np.float64),
-            a[f"{prefix}_index"].reshape(-1, 3).astype(np.int64),
-            a[f"{prefix}_rgb"].reshape(-1, 3) if f"{prefix}_rgb" in a
-            else TRAIN_COLORS_RGB[a[f"{prefix}_cls"]])
-
-
 def classes_meta() -> list[dict]:
     return [{"id": i, "name": TRAIN_NAMES[i], "color": TRAIN_COLORS_RGB[i].tolist()}
             for i in range(len(TRAIN_NAMES))]
