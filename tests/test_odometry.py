@@ -1,11 +1,13 @@
 """KISS-ICP poses for unposed scans: the metrics, the estimate on the tiny city against its true
-poses, `map --odometry kiss-icp` end to end (folder and recording), and non-convergence."""
+poses, `map --odometry kiss-icp` end to end (folder and recording), later stages on the run's
+poses, and non-convergence."""
 
 from __future__ import annotations
 
 import shutil
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,11 +17,14 @@ from typer.testing import CliRunner
 
 from panomap.cli import app, main
 from panomap.config import Config
+from panomap.errors import DataError
 from panomap.io import open_dataset
 from panomap.io.poses import read_kitti_poses, read_tum_poses
-from panomap.odometry.kiss import estimate_poses
+from panomap.odometry.kiss import estimate_poses, read_trajectory
 from panomap.odometry.metrics import ate_rmse_m, pose_errors, umeyama_se3
 from panomap.odometry.scans import open_unposed
+from panomap.run import Run
+from panomap.viz.viewer.run_scene import trajectory
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_io_rosbag_map import QUICK  # noqa: E402
@@ -82,6 +87,59 @@ def test_map_with_kiss_icp_writes_kitti_and_tum_poses(unposed, tmp_path):
     np.testing.assert_allclose(tum, kitti, atol=1e-6)
     np.testing.assert_allclose(times, [0.0, 0.1, 0.2])
     np.testing.assert_array_equal(kitti[0], np.eye(4))  # no poses in the data: starts at I
+    # The run records that its map used these poses, and hands them to every later stage:
+    # the data have no poses.txt at all, so opening them as they are would fail.
+    assert Run.open(run).read_json(run / "run.json")["poses"] == "kiss-icp"
+    ds = Run.open(run).dataset()
+    np.testing.assert_array_equal(ds.poses, read_trajectory(run))
+    np.testing.assert_allclose(ds.poses, kitti, atol=1e-9, rtol=0)
+    assert len(ds) == 3 and ds[2].has_labels
+
+
+def test_later_stages_use_the_runs_estimated_poses(tiny_city, tmp_path, monkeypatch):
+    """After `map --odometry kiss-icp` on data that carry poses of their own, `instances`, the
+    viewer's trajectory and a resumed `map` read the run's estimate, not the data's poses."""
+    cfg = tmp_path / "quick.yaml"
+    cfg.write_text(yaml.safe_dump(QUICK))
+    run = tmp_path / "run"
+    res = CliRunner().invoke(app, ["map", str(tiny_city), "--odometry", "kiss-icp", "--config",
+                                   str(cfg), "--out", str(run), "-q"])
+    assert res.exit_code == 0, res.output
+    est, truth = read_trajectory(run), open_dataset(tiny_city).poses[:3]
+    assert np.abs(est[1:, :3, 3] - truth[1:, :3, 3]).max() > 1e-3  # the estimate is not the data
+    assert Run.open(run).odometry == "kiss-icp"
+
+    import panomap.instance.pipeline as pipeline
+
+    seen = {}
+
+    def fake_instances(run_dir, dataset, *args, **kwargs):
+        seen["poses"] = np.array([dataset[i].pose for i in range(len(dataset))])
+        return SimpleNamespace(completed=[], skipped_sparse=[], failed=[],
+                               scene_mesh_used=False, panoptic_path=Path(run_dir) / "x.ply")
+
+    monkeypatch.setattr(pipeline, "run_instances", fake_instances)
+    res = CliRunner().invoke(app, ["instances", str(run), "-q"])
+    assert res.exit_code == 0, res.output
+    np.testing.assert_array_equal(seen["poses"], est)
+    positions, _ = trajectory(Run.open(run).dataset(), 2, None)
+    np.testing.assert_array_equal(positions, est[:, :3, 3])
+    # A resume without --odometry goes on with the run's poses (it would fail on the data's:
+    # the map's bounds were set by the estimate), and leaves the record as it was.
+    before = (run / "poses_kitti.txt").read_bytes()
+    res = CliRunner().invoke(app, ["map", str(tiny_city), "--out", str(run), "--resume", "-q"])
+    assert res.exit_code == 0, res.output
+    assert (run / "poses_kitti.txt").read_bytes() == before
+    assert Run.open(run).odometry == "kiss-icp"
+
+
+def test_a_run_json_naming_unknown_poses_is_refused(tmp_path):
+    run = Run.create(tmp_path / "run", data=tmp_path)
+    info = run.read_json(run.run_json)
+    assert info["poses"] == "data" and run.odometry is None
+    run.write_json(run.run_json, info | {"poses": "gps"})
+    with pytest.raises(DataError, match="says the map used poses from 'gps'"):
+        run.dataset()
 
 
 def test_map_a_recording_without_tf_through_kiss_icp(tiny_city, tmp_path):

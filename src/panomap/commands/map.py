@@ -107,6 +107,8 @@ def map_command(
         map_tiles(data, sequence, dataloader, cfg, out, resume, overwrite, max_scans, device,
                   workers, ray_address, storage, quiet)
         return
+    if resume and odometry is None:
+        odometry = Run(out).odometry  # a run mapped on estimated poses resumes on them
     if odometry is None:
         dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
     # The lock is taken before --overwrite clears anything (a timestamped folder is new).
@@ -117,12 +119,12 @@ def map_command(
             if not run.config_path.is_file():
                 raise ConfigError(f"{run.config_path}: does not exist, so there is no run to "
                                   "resume.")
-            run.record_data(data, sequence, dataloader, reader)
+            run.record_data(data, sequence, dataloader, reader, odometry)
         else:
             if max_scans is not None:
                 cfg.data.max_scans = max_scans
             run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite,
-                             data_options=reader)
+                             data_options=reader, poses=odometry or "data")
         if odometry is not None:
             from panomap.odometry.run import odometry_dataset
 

@@ -1,6 +1,8 @@
 """``map --odometry kiss-icp``: estimate the poses into the run folder, then map with them.
 
-The trajectory goes to RUN/poses_kitti.txt and RUN/poses_tum.txt. A resumed run whose folder
+The trajectory goes to RUN/poses_kitti.txt and RUN/poses_tum.txt, and the map is trained on the
+poses as read back from RUN/poses_kitti.txt, which is what every later stage reads (run.json
+records ``"poses": "kiss-icp"``; see :meth:`panomap.run.Run.dataset`). A resumed run whose folder
 already holds the trajectory reuses it, so resuming never re-estimates (and so never
 moves) the poses the checkpoint was trained on. When the data carry poses of their own, the
 estimate starts at their first pose (KISS-ICP's own first pose is the identity), which puts the
@@ -15,8 +17,7 @@ import numpy as np
 
 from panomap.config import Config
 from panomap.errors import DataError, PanomapError
-from panomap.io.poses import read_kitti_poses
-from panomap.odometry.kiss import estimate_poses, write_trajectory
+from panomap.odometry.kiss import estimate_poses, read_trajectory, write_trajectory
 from panomap.odometry.scans import PosedScans, open_unposed
 
 METHODS = ("kiss-icp",)
@@ -45,9 +46,11 @@ def odometry_dataset(run_dir: Path, data: Path, cfg: Config, method: str = "kiss
     options = options or {}
     scans = open_unposed(Path(data), sequence, dataloader, **options)
     count = len(scans) if cfg.data.max_scans is None else min(cfg.data.max_scans, len(scans))
-    kitti = Path(run_dir) / "poses_kitti.txt"
+    from panomap.run import Run
+
+    kitti = Run(run_dir).poses_kitti
     if reuse and kitti.is_file():
-        poses = read_kitti_poses(kitti)
+        poses = read_trajectory(run_dir)
         if len(poses) != count:
             raise DataError(f"{kitti}: holds {len(poses)} poses for the {count} scans mapped; "
                             "remove it to estimate them again.")
@@ -55,4 +58,5 @@ def odometry_dataset(run_dir: Path, data: Path, cfg: Config, method: str = "kiss
     anchor = first_pose(Path(data), sequence, dataloader, options)
     poses = anchor @ estimate_poses(scans, cfg.odometry, count, progress)
     write_trajectory(run_dir, poses, getattr(scans, "times", None))
-    return PosedScans(scans, poses)
+    # The poses as the file holds them (10 digits), the very bits later stages will read.
+    return PosedScans(scans, read_trajectory(run_dir))

@@ -3,7 +3,10 @@
 This is the one place that names the files of a run folder::
 
     RUN/config.yaml          the resolved config that produced the run (every field)
-    RUN/run.json             the data it was made from (path, sequence, dataloader), version
+    RUN/run.json             the data it was made from (path, sequence, dataloader), which
+                             poses the map used ("poses": "data", or "kiss-icp"), version
+    RUN/poses_kitti.txt, poses_tum.txt   the estimated trajectory (map --odometry kiss-icp), which
+                             every later stage (instances, the viewer, tsdf) then uses too
     RUN/checkpoint.safetensors     the resumable training state (safetensors + JSON, no pickle)
     RUN/scene_model.safetensors    the trained scene map (panomap.scene.SceneMap.load)
     RUN/.panomap.lock        the PID of the process writing the run (panomap.runlock)
@@ -33,6 +36,8 @@ from panomap.io.atomic import atomic_write_text
 RESULTS = Path("results")
 # The keyword options a run.json may pass to a dataloader (panomap.commands.recording's).
 _READER_OPTIONS = ("topic", "base_frame", "sensor_frame", "odom_topic")
+# Where a map's poses came from: the data's own, or an odometry method (panomap.odometry.run).
+_POSE_SOURCES = ("data", "kiss-icp")
 
 
 class RunFolder:
@@ -52,6 +57,8 @@ class RunFolder:
         self.panoptic_path = self.root / "mesh" / "panoptic.ply"
         self.metrics = self.root / "metrics.json"
         self.instances_dir = self.root / "instances"
+        self.poses_kitti = self.root / "poses_kitti.txt"  # --odometry: the poses the map used
+        self.poses_tum = self.root / "poses_tum.txt"
         self.demo_json = self.root / "demo.json"
         self.sim_data = self.root / "data"  # where `panomap demo` simulates its city
         self.tiles_index = self.root / "tiles.json"  # a tiled map (panomap.tiles) instead
@@ -73,12 +80,13 @@ class RunFolder:
                data: str | Path | None = None, sequence: str = "00",
                dataloader: str | None = None, overwrite: bool = False,
                base: Path = RESULTS, latest: bool = True, prefix: str = "",
-               data_options: dict[str, Any] | None = None) -> Self:
+               data_options: dict[str, Any] | None = None, poses: str = "data") -> Self:
         """A new run in ``out`` (default ``results/<timestamp>/``, which ``results/latest`` then
         points at unless not ``latest``), with its config and data source recorded.
 
         A folder that already holds a run is refused unless ``overwrite``: training into it would
-        leave the old mesh, metrics and instances next to a new model.
+        leave the old mesh, metrics and instances next to a new model. ``poses`` says where the
+        scans' poses come from: ``"data"``, or an odometry method (RUN/poses_kitti.txt).
         """
         run = cls(out if out is not None else timestamped_dir(base, prefix))
         run.check_links()
@@ -90,7 +98,7 @@ class RunFolder:
         run.root.mkdir(parents=True, exist_ok=True)
         run.write_config(config if config is not None else load_config())
         if data is not None:
-            run.record_data(data, sequence, dataloader, data_options)
+            run.record_data(data, sequence, dataloader, data_options, poses)
         if out is None and latest:
             point_latest(run.root)
         return run
@@ -131,7 +139,7 @@ class RunFolder:
 
         for p in (self.checkpoint, self.scene_model, self.map_summary, self.metrics,
                   self.demo_json, self.run_json, self.loss_json, self.loss_png,
-                  self.tiles_index):
+                  self.tiles_index, self.poses_kitti, self.poses_tum):
             p.unlink(missing_ok=True)
         for d in (self.root / "mesh", self.instances_dir, self.root / "tsdf", self.tiles_dir):
             shutil.rmtree(d, ignore_errors=True)
@@ -149,14 +157,17 @@ class RunFolder:
         return self.config_path
 
     def record_data(self, data: str | Path, sequence: str = "00", dataloader: str | None = None,
-                    options: dict[str, Any] | None = None) -> None:
+                    options: dict[str, Any] | None = None, poses: str | None = None) -> None:
         """Write RUN/run.json: the dataset and how to open it (``options`` are the reader's
-        keyword arguments, e.g. a recording's topic), so later stages need only the run."""
+        keyword arguments, e.g. a recording's topic) and which poses the map used (``poses``:
+        ``"data"`` or an odometry method; None keeps the recorded one), so later stages need
+        only the run."""
         from panomap import __version__
 
         info = self._data_info()
         info |= {"data": str(Path(data).resolve()), "sequence": sequence,
                  "dataloader": dataloader, "options": options or {},
+                 "poses": poses or info.get("poses", "data"),
                  "panomap_version": __version__}
         info.setdefault("created", datetime.now().isoformat(timespec="seconds"))
         self.write_json(self.run_json, info)
@@ -167,8 +178,18 @@ class RunFolder:
         info = self._data_info()
         return Path(info["data"]) if "data" in info else None
 
+    @property
+    def odometry(self) -> str | None:
+        """The odometry method whose poses the map used (RUN/poses_kitti.txt), or None when it
+        used the data's own. A run.json from before this was recorded says so by the file."""
+        poses = self._data_info().get("poses")
+        if poses is None:
+            return "kiss-icp" if self.poses_kitti.is_file() else None
+        return None if poses == "data" else poses
+
     def dataset(self, data: str | Path | None = None):
-        """The run's dataset (``data`` overrides the recorded path)."""
+        """The run's dataset (``data`` overrides the recorded path), posed as the map was: with
+        the run's own trajectory after ``map --odometry``, whatever poses the data carry."""
         from panomap.io import open_dataset
 
         info = self._data_info()
@@ -177,8 +198,15 @@ class RunFolder:
                 raise DataError(f"{self.run_json}: does not exist, so the run does not say which "
                                 "data it was made from; pass the data path.")
             data = info["data"]
-        return open_dataset(data, sequence=info.get("sequence", "00"),
-                            dataloader=info.get("dataloader"), **info.get("options", {}))
+        sequence, dataloader = info.get("sequence", "00"), info.get("dataloader")
+        if self.odometry is not None:
+            from panomap.odometry.kiss import read_trajectory
+            from panomap.odometry.scans import PosedScans, open_unposed
+
+            scans = open_unposed(Path(data), sequence, dataloader, **info.get("options", {}))
+            return PosedScans(scans, read_trajectory(self.root))
+        return open_dataset(data, sequence=sequence, dataloader=dataloader,
+                            **info.get("options", {}))
 
     def ground_truth(self, gt: str | Path | None = None) -> Path:
         """``gt`` if given, else DATA/ground_truth of the recorded data."""
@@ -216,6 +244,9 @@ class RunFolder:
         if not ok:
             raise DataError(f"{self.run_json}: is not a panomap run.json (an object with the "
                             "data path, sequence, dataloader and reader options as strings).")
+        if info.get("poses") not in (None, *_POSE_SOURCES):
+            raise DataError(f"{self.run_json}: says the map used poses from "
+                            f"{info.get('poses')!r}; panomap knows {', '.join(_POSE_SOURCES)}.")
         return info
 
     def require_model(self) -> None:
