@@ -60,7 +60,7 @@ def test_error_layer_is_the_distance_to_the_ground_truth(viewer_run, tiny_city):
 
 
 def _get(url_host: str, port: int, path: str, method: str = "GET"):
-    c = http.client.HTTPConnection(url_host, port, timeout=10)
+    c = http.client.HTTPConnection(url_host, port, timeout=120)
     c.request(method, path)  # sent as written: no client-side '..' clean-up
     r = c.getresponse()
     return r.status, r.getheader("Content-Type"), r.read()

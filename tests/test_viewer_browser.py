@@ -58,15 +58,20 @@ def _start(argv: list[str], pattern: str) -> tuple[subprocess.Popen, str]:
     raise AssertionError(f"{argv} exited ({proc.returncode}) without printing a URL")
 
 
+# Hang guards, not speed limits: on a loaded machine (the suite passes beside two CPU burners)
+# a clean stop after Ctrl-C, which still writes the summary and loss plot, took over 30 s.
+HANG_S = 300.0
+
+
 def _stop(proc: subprocess.Popen) -> int:
     proc.send_signal(signal.SIGINT)  # Ctrl-C: the commands stop cleanly on it
     try:
-        return proc.wait(timeout=30)
+        return proc.wait(timeout=HANG_S)
     finally:
         proc.kill()
 
 
-def _wait_ready(drv, timeout_s: float = 90) -> str:
+def _wait_ready(drv, timeout_s: float = HANG_S) -> str:
     from selenium.webdriver.support.ui import WebDriverWait
 
     WebDriverWait(drv, timeout_s).until(
@@ -185,7 +190,7 @@ def test_map_view_shows_the_map_growing(browser, tiny_city, viewer_run, tmp_path
         for line in proc.stdout:  # training goes on while the page is open
             if line.startswith("training done"):
                 break
-        deadline = time.monotonic() + 60  # the page polls every 1.5 s
+        deadline = time.monotonic() + HANG_S  # the page polls every 1.5 s
         while time.monotonic() < deadline and browser.execute_script(
                 "return window.panomap.state.manifest.live_done") is not True:
             time.sleep(0.5)
