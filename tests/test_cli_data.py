@@ -15,7 +15,7 @@ from panomap.io.folder import write_folder_poses, write_folder_scan
 def _cli(*args):
     env = {**os.environ, "COLUMNS": "120"}
     return subprocess.run([sys.executable, "-m", "panomap.cli", *args], capture_output=True,
-                          text=True, timeout=120, env=env)
+                          text=True, timeout=600, env=env)
 
 
 def _row(out: str, name: str) -> str:

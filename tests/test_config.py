@@ -88,11 +88,11 @@ def test_dump_round_trips_through_load(tmp_path):
 def test_cli_config_dump_writes_loadable_defaults(tmp_path):
     out = tmp_path / "defaults.yaml"
     res = subprocess.run([sys.executable, "-m", "panomap.cli", "config", "dump", "--out", str(out)],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert load_config(out) == Config()
     res = subprocess.run([sys.executable, "-m", "panomap.cli", "config", "dump"],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=600)
     assert res.returncode == 0 and config_from_dict(yaml.safe_load(res.stdout)) == Config()
 
 

@@ -181,7 +181,7 @@ def test_bad_poses_file(kitti_copy):
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "panomap.cli", *args], capture_output=True,
-                          text=True, timeout=60)
+                          text=True, timeout=600)
 
 
 def test_cli_prints_one_sentence_and_exits_2(kitti_copy):

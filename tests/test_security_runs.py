@@ -80,7 +80,7 @@ def test_a_second_live_writer_is_refused_and_a_dead_ones_lock_is_taken_over(tmp_
             from panomap.runlock import run_lock
             with run_lock({str(tmp_path)!r}):
                 print("held", flush=True)
-                time.sleep(60)
+                time.sleep(600)  # killed below; long enough for a starved test
         """)], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "held"
