@@ -74,3 +74,21 @@ def viewer_run(tiny_city: Path, tmp_path_factory: pytest.TempPathFactory) -> Pat
     run.mesh(progress=False)
     run.complete_instances(progress=False)
     return run.root
+
+
+@pytest.fixture(scope="session")
+def street_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real run folder: the synthetic street mapped with 2 + 2 iterations (the fuzz tests'
+    source of a valid scene model and checkpoint), built once per session."""
+    import torch
+    from test_scene_data import StreetDataset
+    from test_scene_training import small_config
+
+    from panomap.run import Run
+    from panomap.scene.trainer import Trainer
+
+    run = Run.create(tmp_path_factory.mktemp("street_run") / "run", small_config(2, 2),
+                     latest=False)
+    Trainer(run.config, StreetDataset(num_scans=2, beams=8, azimuths=90), run.root,
+            torch.device("cpu")).run(False)
+    return run.root

@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 import torch
 import yaml
 from hypothesis import given
@@ -98,21 +97,6 @@ def test_instances_json_of_the_ground_truth(data):
             assert car["mesh_path"].resolve().is_relative_to((d / "gt").resolve())
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory) -> Path:
-    """A real run folder: the street mapped with 2 + 2 iterations."""
-    from test_scene_data import StreetDataset
-    from test_scene_training import small_config
-
-    from panomap.run import Run
-    from panomap.scene.trainer import Trainer
-
-    run = Run.create(tmp_path_factory.mktemp("fuzz_run") / "run", small_config(2, 2))
-    Trainer(run.config, StreetDataset(num_scans=2, beams=8, azimuths=90), run.root,
-            torch.device("cpu")).run(False)
-    return run.root
-
-
 def _retree(path: Path, draw) -> None:
     """Replace one node of the file's JSON structure with arbitrary JSON (arrays kept)."""
     from safetensors import safe_open
@@ -141,7 +125,7 @@ def _retree(path: Path, draw) -> None:
 
 @FUZZ
 @given(st.data())
-def test_run_folders(tiny_run, data):
+def test_run_folders(street_run, data):
     from test_scene_data import StreetDataset
 
     from panomap.run import Run
@@ -150,7 +134,7 @@ def test_run_folders(tiny_run, data):
 
     with scratch() as d:
         run = d / "run"
-        shutil.copytree(tiny_run, run)
+        shutil.copytree(street_run, run)
         name = data.draw(st.sampled_from([SCENE_MODEL_NAME, CHECKPOINT_NAME, "config.yaml",
                                           "run.json"]))
         path = run / name
@@ -165,7 +149,7 @@ def test_run_folders(tiny_run, data):
             if scene is not None:
                 assert scene.sdf(np.zeros((2, 3))).shape == (2,)
         elif name == CHECKPOINT_NAME:
-            trainer = Trainer(Run(tiny_run).config, StreetDataset(num_scans=2, beams=8,
+            trainer = Trainer(Run(street_run).config, StreetDataset(num_scans=2, beams=8,
                                                                   azimuths=90),
                               d / "out", torch.device("cpu"))
             reads_or_names(lambda: trainer.load_checkpoint(path, force=True), path)

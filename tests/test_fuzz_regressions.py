@@ -50,3 +50,86 @@ def test_a_pcd_header_with_an_unknown_field_type(tmp_path):
     path.write_bytes(path.read_bytes().replace(b"TYPE F F F F", b"TYPE Q F F F"))
     with pytest.raises(DataError, match="000000.pcd: is not a readable PCD"):
         read_scan_file(path)
+
+
+def _cube_ply(path, **edits):
+    """The fuzz tests' valid scene mesh (tests/test_fuzz_outputs.py), with header lines edited."""
+    import numpy as np
+
+    from panomap.mesh.ply import write_semantic_ply
+
+    v = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float32)
+    f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5]])
+    write_semantic_ply(path, v, f, np.full((8, 3), 128, np.uint8), np.arange(8) % 3)
+    raw = path.read_bytes()
+    for old, new in edits.items():
+        raw = raw.replace(old.encode(), new.encode())
+    path.write_bytes(raw)
+    return path
+
+
+@pytest.mark.parametrize("edit, why", [
+    ({"property list uchar int vertex_indices": "property uchar red"}, "vertex_indices"),
+    ({"element face 4": "element face 4000000000"}, "header declares"),
+    ({"property float x": "property double x"}, "cannot be read|header declares|not finite"),
+])
+def test_a_mesh_ply_whose_faces_are_not_triangles_of_its_vertices(tmp_path, edit, why):
+    """Found by test_scene_mesh_as_eval_and_the_viewer_read_it: a face element without a
+    vertex_indices list raised numpy's ValueError in read_mesh; a header claiming 4e9 faces had
+    plyfile size its buffers from it (now checked against the file size, as for scans)."""
+    from panomap.mesh.ply import read_semantic_ply
+
+    path = _cube_ply(tmp_path / "scene.ply", **edit)
+    with pytest.raises(DataError, match=f"scene.ply: .*({why})"):
+        read_semantic_ply(path)
+
+
+def test_a_mesh_ply_with_a_face_index_past_its_vertices(tmp_path):
+    """Eval and the viewer index the vertices by the faces: an index past the end is refused
+    when the mesh is read, not an IndexError later."""
+    import numpy as np
+
+    from panomap.mesh.ply import read_semantic_ply
+
+    path = _cube_ply(tmp_path / "scene.ply")
+    raw = bytearray(path.read_bytes())
+    last = len(raw) - 12  # the last face's three int32 indices
+    raw[last:last + 4] = np.int32(99).tobytes()
+    path.write_bytes(bytes(raw))
+    with pytest.raises(DataError, match="scene.ply: .*outside its 8 vertices"):
+        read_semantic_ply(path)
+
+
+def test_run_json_whose_data_is_null(tmp_path):
+    """Found by test_run_json_structure: {"data": null} reached open_dataset(None) (TypeError)."""
+    from panomap.run import Run
+
+    (tmp_path / "run.json").write_text('{"data": null, "sequence": null}')
+    with pytest.raises(DataError, match="run.json: does not say which data"):
+        Run.open(tmp_path).dataset()
+
+
+@pytest.mark.parametrize("change", [
+    {"grid": {"size_m": 40.0}}, {"grid": {"size_m": 0, "overlap_m": 0, "origin_m": [0, 0]}},
+    {"data": {"root": 5}}, {"storage": "../.."},
+    {"tiles": {"x0_y0": {"core_min_m": [0, 0], "core_max_m": [1, 1], "z_range_m": [0, 1],
+                         "dir": "../../elsewhere"}}},
+    {"tiles": {"../x": {"core_min_m": [0, 0], "core_max_m": [1, 1], "z_range_m": [0, 1],
+                        "dir": "tiles/../x"}}},
+])
+def test_a_tile_index_that_would_fail_later_or_write_elsewhere(tmp_path, change):
+    """Found by test_tile_index: a grid without overlap_m raised KeyError when the tiled map
+    loaded; an index naming tile folders out of its storage would have had a resumed job write
+    there."""
+    import json
+
+    from panomap.tiles.index import read_index
+
+    doc = {"grid": {"size_m": 40.0, "overlap_m": 4.0, "origin_m": [0.0, 0.0]},
+           "data": {"root": "/d", "sequence": "00", "dataloader": None}, "storage": "tiles",
+           "tiles": {}}
+    (tmp_path / "tiles.json").write_text(json.dumps(doc | change))
+    with pytest.raises(DataError, match="tiles.json: is not a panomap tile index"):
+        read_index(tmp_path)
+    (tmp_path / "tiles.json").write_text(json.dumps(doc))
+    assert read_index(tmp_path).tile_grid().size_m == 40.0  # the unchanged index reads

@@ -133,7 +133,16 @@ def read_ply(path: Path, what: str, elements: tuple[str, ...] = ("vertex",), **k
 
 
 def read_mesh(path: Path, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Vertices (V, 3) float64, triangles (F, 3) int64 and the raw vertex and face records."""
+    """Vertices (V, 3) float64, triangles (F, 3) int64 and the raw vertex and face records.
+
+    A mesh that is not triangles with indices into its own vertices, or whose vertices are not
+    finite, is one sentence: eval and the viewer index the vertices by the faces.
+    """
+    from panomap.io.declared_size import check_ply
+
+    path = Path(path)
+    if path.is_file():
+        check_ply(path)  # a header claiming 10^12 faces must not size plyfile's buffers
     elements = ("vertex", "face")
     # All faces are triangles; telling plyfile so makes it read them as one array (much faster).
     try:
@@ -144,9 +153,22 @@ def read_mesh(path: Path, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
     for key in "xyz":
         if key not in (v.dtype.names or ()):
             raise DataError(f"{path}: the {what} has no per-vertex '{key}' property.")
-    faces = np.vstack(f["vertex_indices"]) if len(f) else np.zeros((0, 3), dtype=np.int64)
+    if "vertex_indices" not in (f.dtype.names or ()):
+        raise DataError(f"{path}: the {what} has no per-face 'vertex_indices' list.")
+    try:
+        faces = (np.vstack(f["vertex_indices"]).astype(np.int64) if len(f)
+                 else np.zeros((0, 3), dtype=np.int64))
+    except (ValueError, TypeError):  # ragged rows, or not a list
+        faces = np.zeros((0, 0))
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise DataError(f"{path}: the {what} has faces that are not triangles.")
     xyz = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
-    return xyz, faces.astype(np.int64), v, f
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(xyz)):
+        raise DataError(f"{path}: the {what} has faces whose vertex indices are outside its "
+                        f"{len(xyz)} vertices.")
+    if not np.isfinite(xyz).all():
+        raise DataError(f"{path}: the {what} has vertices that are not finite numbers.")
+    return xyz, faces, v, f
 
 
 def semantic_of(records: np.ndarray, space: str, path: Path, where: str) -> np.ndarray:

@@ -194,11 +194,11 @@ class RunFolder:
 
         info = self._data_info()
         if data is None:
-            if "data" not in info:
-                raise DataError(f"{self.run_json}: does not exist, so the run does not say which "
-                                "data it was made from; pass the data path.")
+            if not info.get("data"):  # no run.json, or one whose data is null or ""
+                raise DataError(f"{self.run_json}: does not say which data the run was made "
+                                "from; pass the data path.")
             data = info["data"]
-        sequence, dataloader = info.get("sequence", "00"), info.get("dataloader")
+        sequence, dataloader = info.get("sequence") or "00", info.get("dataloader")
         if self.odometry is not None:
             from panomap.odometry.kiss import read_trajectory
             from panomap.odometry.scans import PosedScans, open_unposed

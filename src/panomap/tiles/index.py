@@ -6,6 +6,8 @@ atomically after every finished tile, so a killed job resumes from it.
 from __future__ import annotations
 
 import json
+import math
+import re
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -19,7 +21,7 @@ TILE_DONE_NAME = "tile.json"
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class TileEntry(_Strict):
@@ -30,12 +32,12 @@ class TileEntry(_Strict):
     box_min_m: tuple[float, float, float] | None = None
     box_max_m: tuple[float, float, float] | None = None
     z_range_m: tuple[float, float]
-    points: int = Field(0, description="Usable returns of all its keyframes inside its box.")
-    core_points: int = Field(0, description="... and inside its core.")
+    points: int = Field(0, ge=0, description="Usable returns of all its keyframes inside its box.")
+    core_points: int = Field(0, ge=0, description="... and inside its core.")
     keyframes: list[int] = Field(default_factory=list, description="Scan indices, in order.")
-    trained_keyframes: int = 0
+    trained_keyframes: int = Field(0, ge=0)
     dir: str
-    attempts: int = 0
+    attempts: int = Field(0, ge=0)
 
     @property
     def done(self) -> bool:
@@ -72,10 +74,55 @@ def read_index(run_dir: Path) -> TileIndex:
     if not path.is_file():
         raise DataError(f"{path}: no such file; is {run_dir} a tiled run (`map --tiles`)?")
     try:
-        return TileIndex.model_validate(json.loads(path.read_text()))
-    except (json.JSONDecodeError, UnicodeDecodeError, ValidationError) as err:
+        index = TileIndex.model_validate(json.loads(path.read_text()))
+    except (json.JSONDecodeError, UnicodeDecodeError, ValidationError, RecursionError) as err:
         why = err.__class__.__name__
         raise DataError(f"{path}: is not a panomap tile index ({why}).") from None
+    problem = _problem(index, Path(run_dir))
+    if problem:
+        raise DataError(f"{path}: is not a panomap tile index ({problem}).")
+    return index
+
+
+_TILE_ID = re.compile(r"x-?[0-9]{1,9}_y-?[0-9]{1,9}")
+
+
+def _finite(x, low: float = -math.inf) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x >= low
+
+
+def _problem(index: TileIndex, run_dir: Path) -> str | None:
+    """What makes a parsed index unusable, checked before any of it sizes a grid, names a data
+    set or a folder: a shared run folder's index must not make a resumed job write outside the
+    tile storage it declares, nor fail later with a KeyError."""
+    g = index.grid
+    if set(g) != {"size_m", "overlap_m", "origin_m"} or not _finite(g["size_m"], 1e-6) or \
+            not _finite(g["overlap_m"], 0.0) or g["overlap_m"] >= g["size_m"] or \
+            not isinstance(g["origin_m"], list) or len(g["origin_m"]) != 2 or \
+            not all(_finite(v) for v in g["origin_m"]):
+        return "its grid is not a positive size_m, an overlap_m below it and a 2-D origin_m"
+    d = index.data
+    if set(d) != {"root", "sequence", "dataloader"} or not isinstance(d["root"], str) or \
+            not isinstance(d["sequence"], str) or not isinstance(d["dataloader"], str | None):
+        return "its data is not a root, a sequence and a dataloader given as strings"
+    storage = index.storage.rstrip("/")
+    if not storage or "\x00" in storage:
+        return "its storage is empty"
+    if not Path(storage).is_absolute():  # the default: tile folders inside the run
+        root = run_dir.resolve()
+        if not (run_dir / storage).resolve().is_relative_to(root) or \
+                (run_dir / storage).resolve() == root:
+            return f"its storage '{storage}' leads out of the run folder"
+    for tid, e in index.tiles.items():
+        if not _TILE_ID.fullmatch(tid):
+            return f"'{tid}' is not a tile id like x0_y-1"
+        if e.dir != f"{storage}/{tid}":
+            return f"tile {tid}'s folder is '{e.dir}', not {storage}/{tid}"
+        if e.trained_keyframes > len(e.keyframes) or any(k < 0 for k in e.keyframes):
+            return f"tile {tid} has more trained keyframes than keyframes, or a negative one"
+    if any(k < 0 for k in index.surveyed):
+        return "it lists a negative surveyed scan"
+    return None
 
 
 def write_index(run_dir: Path, index: TileIndex) -> Path:
