@@ -44,9 +44,10 @@ browser:
 viewer-js:
 	cd js && npm ci --no-audit --no-fund && npm run build
 
-# The README's figures block and docs/img/ from a fresh demo run (benchmarks/readme_figures.py).
+# The README's figures block and docs/img/ (benchmarks/readme_figures.py): from a fresh demo run,
+# or with RUN=results/latest from the one `make demo` just made.
 docs: setup
-	nice $(BIN)/python benchmarks/readme_figures.py
+	nice $(BIN)/python benchmarks/readme_figures.py $(if $(RUN),--run $(RUN))
 
 lint: setup
 	$(BIN)/ruff check .

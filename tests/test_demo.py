@@ -35,6 +35,8 @@ def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
     assert set(m["prbonn"]["by_threshold"]) == {"0.1", "0.2"}
     assert s["tsdf"]["memory"]["map_bytes"] > m["memory"]["map_bytes"] > 0
     assert s["instances"]["completed"] >= 1 and s["instances"]["failed"] == 0
+    # What the README's figures say the demo ran on (benchmarks/readme_figures.py --run).
+    assert s["machine"]["cores"] >= 1 and s["machine"]["load_average_end"] >= 0.0
     mesh = read_semantic_ply(run / "mesh" / "scene.ply")
     assert len(mesh["faces"]) > 1000
     assert {9, 13} <= set(np.unique(mesh["semantic"]).tolist())  # road and building

@@ -184,7 +184,10 @@ def _stages(run: Run, cfg: Config, data: Path | None, labels: dict, resume: bool
     summary = {"run_dir": str(run.root), "data": str(data), "preset": preset, "seed": seed,
                **labels, "memory_ratio_tsdf_over_panomap": ratio, "renders": renders,
                "instances": panoptic,
-               "total_s": time.perf_counter() - t_all, **results}
+               "total_s": time.perf_counter() - t_all,
+               # What the README's figures (benchmarks/readme_figures.py --run) say it ran on.
+               "machine": {"cores": os.cpu_count(), "load_average_end": os.getloadavg()[0]},
+               **results}
     run.write_json(run.demo_json, summary)
     _stage(con, "result")
     print_results(results, f"panomap vs TSDF on the '{preset}' city")

@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from panomap.commands import options
+
 
 def convert(
     src: Annotated[Path, typer.Argument(help="A SemanticKITTI root, a scan folder or a bag.")],
@@ -14,9 +16,8 @@ def convert(
         help="OUT.mcap, OUT.bag (ROS 1) or a new folder (ROS 2 bag).")],
     fmt: Annotated[str | None, typer.Option(
         "--format", help="ros2, ros1 or mcap (default: from OUT's suffix).")] = None,
-    sequence: Annotated[str, typer.Option("--sequence", "-s", help="Sequence.")] = "00",
-    dataloader: Annotated[str | None, typer.Option(
-        "--dataloader", "-d", help="Force the input format.")] = None,
+    sequence: options.Sequence = "00",
+    dataloader: options.Dataloader = None,
     max_scans: Annotated[int | None, typer.Option(
         "--max-scans", min=1, help="Convert only the first N scans.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,

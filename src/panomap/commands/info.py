@@ -9,18 +9,13 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from panomap.commands import recording
+from panomap.commands import options, recording
 
 
 def info(
     path: Annotated[Path, typer.Argument(help="A SemanticKITTI root or a folder of scans.")],
-    sequence: Annotated[
-        str, typer.Option("--sequence", "-s", help="SemanticKITTI sequence.")
-    ] = "00",
-    dataloader: Annotated[
-        str | None,
-        typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti, folder, rosbag."),
-    ] = None,
+    sequence: options.Sequence = "00",
+    dataloader: options.Dataloader = None,
     max_scans: Annotated[
         int | None, typer.Option("--max-scans", min=1, help="Look at the first N scans only "
                                  "(as in `map`; default all).")

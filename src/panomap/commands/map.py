@@ -24,10 +24,7 @@ def map_command(
     ] = False,
     overwrite: options.Overwrite = False,
     device: options.Device = None,
-    dataloader: Annotated[
-        str | None, typer.Option("--dataloader", "-d", help="Force a format: semantic_kitti, "
-                                 "folder or rosbag (default: told from the path).")
-    ] = None,
+    dataloader: options.Dataloader = None,
     max_scans: Annotated[
         int | None, typer.Option("--max-scans", min=1, help="Map only the first N scans.")
     ] = None,
@@ -71,12 +68,12 @@ def map_command(
 ) -> None:
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
-    The run folder gets config.yaml, run.json (the data path), checkpoint.pt (resumable with
-    --resume) and scene_model.pt (for panomap.scene.SceneMap.load). Without --config the cpu
-    preset is used (`panomap config dump` shows it). With --tiles it gets tiles.json and one
-    model per tile instead; --resume on a tiled run also maps the scans that arrived since
-    (a larger --max-scans, or more scans in the data). One process at a time writes a run folder
-    (RUN/.panomap.lock); checkpoint and scene model are .safetensors files.
+    The run folder gets config.yaml, run.json (the data path), checkpoint.safetensors
+    (resumable with --resume) and scene_model.safetensors (for panomap.scene.SceneMap.load).
+    Without --config the cpu preset is used (`panomap config dump` shows it). With --tiles it
+    gets tiles.json and one model per tile instead; --resume on a tiled run also maps the scans
+    that arrived since (a larger --max-scans, or more scans in the data). One process at a time
+    writes a run folder (RUN/.panomap.lock).
     """
     from panomap.commands.tiling import check_tile_options, tiled_config
     from panomap.errors import ConfigError

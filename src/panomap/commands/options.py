@@ -11,7 +11,7 @@ import typer
 Config = Annotated[
     str | None,
     typer.Option("--config", "-c", help="A preset name (cpu, paper) or a YAML file; "
-                 "default: the run's config.yaml, or cpu for a new run."),
+                 "default: the run's config.yaml where there is a run, else cpu."),
 ]
 Set = Annotated[
     list[str] | None,
@@ -24,6 +24,9 @@ Device = Annotated[
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")]
 Data = Annotated[Path, typer.Argument(
     help="A dataset: a SemanticKITTI root, a folder of scans or a recording.")]
+Dataloader = Annotated[str | None, typer.Option(
+    "--dataloader", "-d", help="Force a format: semantic_kitti, folder, rosbag, ouster or "
+    "velodyne (default: told from the path).")]
 Sequence = Annotated[str, typer.Option("--sequence", "-s", help="The SemanticKITTI sequence.")]
 GroundTruth = Annotated[Path | None, typer.Option(
     "--gt", help="Ground truth (default DATA/ground_truth).")]

@@ -20,7 +20,7 @@ def view(
     ] = None,
     data: Annotated[
         Path | None, typer.Option("--data", help="The mapped data, for the trajectory "
-                                  "(default RUN/data when it exists).")
+                                  "(default: the data the run was made from).")
     ] = None,
     export: Annotated[
         Path | None, typer.Option("--export", help="Write one offline HTML file and exit.")
