@@ -36,7 +36,9 @@ def test_a_scan_header_declaring_more_points_than_the_file_holds(tmp_path, fmt, 
     raw = path.read_bytes()
     assert old in raw
     path.write_bytes(raw.replace(old, new))
-    with pytest.raises(DataError, match="header declares .*900000000000"):
+    # Open3D reads PCD counts as int32 (9e11 saturates at 2^31 - 1); the check counts as it does
+    with pytest.raises(DataError, match="000000.(ply|pcd): its (PCD )?header declares "
+                                        ".*(900000000000|2147483647)"):
         read_scan_file(path)
 
 
@@ -133,3 +135,25 @@ def test_a_tile_index_that_would_fail_later_or_write_elsewhere(tmp_path, change)
         read_index(tmp_path)
     (tmp_path / "tiles.json").write_text(json.dumps(doc))
     assert read_index(tmp_path).tile_grid().size_m == 40.0  # the unchanged index reads
+
+
+@pytest.mark.parametrize("extra", [
+    "POINTSX 20000000\n",  # Open3D matches header keywords by prefix: this sets POINTS
+    "# " + "a" * 1021 + "POINTS 20000000\n",  # fgets' 1024-byte buffer: a second "line"
+    "WIDTH 20000000\nHEIGHT 1\n",  # HEIGHT last: Open3D takes WIDTH x HEIGHT
+])
+def test_a_pcd_header_line_that_open3d_reads_and_the_check_did_not(tmp_path, extra):
+    """Found while looking for the root cause of the 24 GB read: Open3D's PCD reader returns
+    POINTS rows whatever the file holds (DATA ascii), and the size check parsed the header more
+    strictly than Open3D does, so a 250-byte file read as 2e7 points (9e8 would commit 21.6 GB
+    in the copies). The check now reads the header as Open3D's parser does."""
+    from panomap.io.folder import read_scan_file
+
+    path = tmp_path / "000000.pcd"
+    path.write_text("VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\n"
+                    "COUNT 1 1 1 1\nWIDTH 5\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 5\n"
+                    f"{extra}DATA ascii\n" + "1 2 3 4\n" * 5)
+    with pytest.raises(DataError, match="000000.pcd: its (PCD )?header declares"):
+        read_scan_file(path)
+    path.write_text(path.read_text().replace(extra, ""))
+    assert read_scan_file(path)[0].shape == (5, 3)  # the same file without the line reads
