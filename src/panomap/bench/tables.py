@@ -186,13 +186,13 @@ def table_three(results: dict[str, dict], exps, growth: dict | None) -> list[Tab
 
 def _prior_mb() -> float | None:
     """float32 MB of the shipped car prior: decoder parameters and training latents."""
-    from panomap.config import InstanceConfig
+    from panomap.config import Config
     from panomap.errors import DataError
     from panomap.instance.pipeline import resolve_prior
     from panomap.instance.prior import CarPrior
 
     try:
-        prior = CarPrior.load(resolve_prior(InstanceConfig().prior_path))
+        prior = CarPrior.load(resolve_prior(Config().instance.prior_path))
     except DataError:  # no prior here: the column stays empty rather than invented
         return None
     n = sum(t.numel() for t in prior.decoder.state_dict().values()) + prior.latents.numel()
