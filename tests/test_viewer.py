@@ -145,3 +145,31 @@ def test_a_geometry_only_map_keeps_its_own_colours(tmp_path):
     write_semantic_ply(tmp_path / "mesh" / "scene.ply", v, f, rgb, np.zeros(4, np.uint8))
     s = run_scene(tmp_path, replay=False)
     assert np.array_equal(s.arrays["semantic_rgb"].reshape(-1, 3), rgb)
+
+
+def test_a_browser_that_hangs_up_mid_response_prints_nothing(capfd):
+    """A page closed mid-download is no error of the viewer: no traceback reaches the terminal
+    (or a pipe nobody reads, which then blocks the process's exit)."""
+    import socket
+    import struct
+    import time
+
+    from panomap.viz.viewer.scene import ViewScene, base_meta
+
+    scene = ViewScene(base_meta("hang-up test"))
+    scene.add("big", np.zeros(64 * 2**20, np.uint8), "u1")  # far more than socket buffers
+    server = ViewerServer(scene, port=0).start()
+    try:
+        host, port = server.httpd.server_address[:2]
+        for _ in range(3):
+            s = socket.create_connection((host, port))
+            s.sendall(b"GET /arrays/big HTTP/1.1\r\nHost: x\r\n\r\n")
+            s.recv(4096)  # the response has started
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            s.close()  # RST: the server's next write fails
+        time.sleep(1.0)
+        assert _get(host, port, "/status.json")[0] == 200  # and it goes on serving
+    finally:
+        server.stop()
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "Error" not in err, err

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import io
 import os
+import queue
 import re
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -46,21 +48,42 @@ def browser(tmp_path_factory):
     drv.quit()
 
 
+# Hang guards, not speed limits: the suite has to pass beside two CPU burners, where a command's
+# start or its clean stop after Ctrl-C can take minutes.
+HANG_S = 300.0
+
+
 def _start(argv: list[str], pattern: str) -> tuple[subprocess.Popen, str]:
-    """Run a panomap command until it prints a URL matching ``pattern``."""
+    """Run a panomap command until it prints a URL matching ``pattern``. A thread keeps reading
+    its output into ``proc.lines`` (None at the end): a pipe nobody reads fills up, and a
+    process blocked writing to it cannot stop on Ctrl-C."""
     proc = subprocess.Popen([*PANOMAP, *argv], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env={**os.environ, "COLUMNS": "200"})
-    for line in proc.stdout:
+    proc.lines = queue.Queue()
+
+    def pump() -> None:
+        for line in proc.stdout:
+            proc.lines.put(line)
+        proc.lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    seen = []
+    while (line := proc.lines.get(timeout=HANG_S)) is not None:
+        seen.append(line)
         m = re.search(pattern + r"\s*(http://\S+/)", line)
         if m:
             return proc, m.group(1)
     proc.wait()
-    raise AssertionError(f"{argv} exited ({proc.returncode}) without printing a URL")
+    raise AssertionError(f"{argv} exited ({proc.returncode}) without printing a URL: "
+                         f"{''.join(seen)[-2000:]}")
 
 
-# Hang guards, not speed limits: on a loaded machine (the suite passes beside two CPU burners)
-# a clean stop after Ctrl-C, which still writes the summary and loss plot, took over 30 s.
-HANG_S = 300.0
+def _wait_line(proc: subprocess.Popen, prefix: str) -> None:
+    """Wait until the command prints a line starting with ``prefix``."""
+    while (line := proc.lines.get(timeout=HANG_S)) is not None:
+        if line.startswith(prefix):
+            return
+    raise AssertionError(f"the command exited ({proc.wait()}) before printing {prefix!r}")
 
 
 def _stop(proc: subprocess.Popen) -> int:
@@ -187,9 +210,7 @@ def test_map_view_shows_the_map_growing(browser, tiny_city, viewer_run, tmp_path
     try:
         browser.get(url)
         assert _wait_ready(browser) in ("empty", "scene")
-        for line in proc.stdout:  # training goes on while the page is open
-            if line.startswith("training done"):
-                break
+        _wait_line(proc, "training done")  # training goes on while the page is open
         deadline = time.monotonic() + HANG_S  # the page polls every 1.5 s
         while time.monotonic() < deadline and browser.execute_script(
                 "return window.panomap.state.manifest.live_done") is not True:

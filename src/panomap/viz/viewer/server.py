@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import errno
 import json
+import sys
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
@@ -40,13 +41,12 @@ class ViewerServer:
         self._static = {name: static_bytes(name) for name in STATIC_FILES}
         handler = type("Handler", (_Handler,), {"viewer": self})
         try:
-            self.httpd = ThreadingHTTPServer((host, int(port)), handler)
+            self.httpd = _Server((host, int(port)), handler)
         except OSError as err:
             if err.errno == errno.EADDRINUSE:
                 raise ConfigError(f"port {port} on {host} is already in use; pass another "
                                   f"--port (or --port 0 for any free one).") from None
             raise ConfigError(f"cannot serve on {host}:{port} ({err.strerror}).") from None
-        self.httpd.daemon_threads = True
         self._thread: threading.Thread | None = None
 
     @property
@@ -87,6 +87,18 @@ class ViewerServer:
 
     def close(self) -> None:
         self.httpd.server_close()
+
+
+class _Server(ThreadingHTTPServer):
+    daemon_threads = True
+
+    def handle_error(self, request, client_address) -> None:
+        # A page closed, reloaded or timed out mid-response is the browser's business. The base
+        # class prints a traceback for it, and on a busy machine these fill a terminal or, worse,
+        # a pipe nobody reads, where the writing thread then blocks the process's exit.
+        if isinstance(sys.exc_info()[1], ConnectionError):
+            return
+        super().handle_error(request, client_address)
 
 
 class _Handler(BaseHTTPRequestHandler):
