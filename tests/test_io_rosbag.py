@@ -118,17 +118,25 @@ def test_info_lists_topics_fields_and_pose_sources(kitti, tmp_path):
 
 
 def _fail(argv, capsys) -> str:
+    """The one line ``error: ... .`` that a bad recording gets, with exit code 2."""
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err
-    return " ".join(err.split())
+    assert err.count("error: ") == 1, err  # after any progress bar, on one line
+    msg = err[err.index("error: "):].strip()
+    assert "\n" not in msg and msg.endswith("."), err
+    return msg
 
 
-def test_missing_topic_lists_the_topics(recordings, capsys):
-    err = _fail(["info", str(recordings["ros2"]), "--topic", "/velodyne_points"], capsys)
-    assert "has no topic '/velodyne_points'" in err and "/points, /tf" in err
+@pytest.mark.parametrize("fmt", list(SUFFIX))
+def test_missing_topic_lists_the_topics(recordings, capsys, fmt):
+    path = recordings[fmt]
+    err = _fail(["info", str(path), "--topic", "/velodyne_points"], capsys)
+    assert f"{path}: has no topic '/velodyne_points' (topics: /points, /tf)." in err
+    err = _fail(["info", str(path), "--odom-topic", "/odom"], capsys)
+    assert "has no topic '/odom' (topics: /points, /tf)." in err
 
 
 def _write_raw(path: Path, stamps_tf, stamps_cloud, fields=("x", "y", "z")) -> Path:
@@ -163,12 +171,18 @@ def test_no_transform_between_frames(tmp_path, capsys):
     path = _write_raw(tmp_path / "frames", [1.0, 2.0], [1.5])
     err = _fail(["info", str(path), "--base-frame", "map"], capsys)
     assert "no transform between frames 'map' and 'lidar'" in err and "odom" in err
+    err = _fail(["map", str(path), "--sensor-frame", "camera", "-q", "--out",
+                 str(tmp_path / "run")], capsys)
+    assert "no transform between frames 'odom' and 'camera' (frames in the tree: lidar, odom)" \
+        in err
 
 
-def test_stamp_outside_pose_range(tmp_path, capsys):
-    path = _write_raw(tmp_path / "late", [1.0, 2.0], [1.5, 2.5])
+@pytest.mark.parametrize(("clouds", "scan", "at"), [([1.5, 2.5], 1, 2.5), ([0.5, 1.5], 0, 0.5)])
+def test_stamp_outside_pose_range(tmp_path, capsys, clouds, scan, at):
+    path = _write_raw(tmp_path / "late", [1.0, 2.0], clouds)
     err = _fail(["info", str(path)], capsys)
-    assert "scan 1 at t=2.500000 s lies outside the odom -> lidar poses on /tf" in err
+    assert f"scan {scan} at t={at:.6f} s lies outside the odom -> lidar poses on /tf " \
+           "(1.000000 .. 2.000000 s), and panomap does not extrapolate poses." in err
 
 
 @pytest.mark.parametrize("fmt", list(SUFFIX))
@@ -186,6 +200,18 @@ def test_truncated_recording(recordings, tmp_path, capsys, fmt):
         dst.write_bytes(src.read_bytes()[: src.stat().st_size // 2])
     err = _fail(["info", str(dst)], capsys)
     assert str(dst) in err and ("truncated" in err or "damaged" in err)
+
+
+def test_damaged_message_inside_an_intact_mcap(recordings, tmp_path, capsys):
+    """The summary reads, so the file opens, but a chunk in the middle is garbage: the message
+    read fails there, and says so, rather than mapping what came before."""
+    data = bytearray(recordings["mcap"].read_bytes())
+    mid = len(data) // 3
+    data[mid: mid + 4096] = bytes(4096)
+    dst = tmp_path / "damaged.mcap"
+    dst.write_bytes(bytes(data))
+    err = _fail(["info", str(dst)], capsys)
+    assert f"{dst}: a message could not be read; the file is truncated or damaged" in err
 
 
 def test_recording_options_refused_for_other_formats(tiny_city, capsys):

@@ -25,7 +25,9 @@ class McapSource:
         self.path = Path(path)
         self._file = open(self.path, "rb")  # noqa: SIM115 - held open for lazy reads, see close()
         try:
-            self.reader = make_reader(self._file, decoder_factories=[DecoderFactory()])
+            # Chunk CRCs checked on read: a damaged chunk is named as such, not decoded to garbage.
+            self.reader = make_reader(self._file, validate_crcs=True,
+                                      decoder_factories=[DecoderFactory()])
             self.reader.get_header()
             summary = self.reader.get_summary()
         except Exception as err:  # mcap raises McapError subclasses, struct.error and EOFError
