@@ -171,10 +171,10 @@ def test_no_transform_between_frames(tmp_path, capsys):
     path = _write_raw(tmp_path / "frames", [1.0, 2.0], [1.5])
     err = _fail(["info", str(path), "--base-frame", "map"], capsys)
     assert "no transform between frames 'map' and 'lidar'" in err and "odom" in err
-    err = _fail(["map", str(path), "--sensor-frame", "camera", "-q", "--out",
-                 str(tmp_path / "run")], capsys)
-    assert "no transform between frames 'odom' and 'camera' (frames in the tree: lidar, odom)" \
-        in err
+    # A sensor frame the tree does not hold would be its own root, posed by the identity.
+    err = _fail(["info", str(path), "--sensor-frame", "camera"], capsys)
+    assert "no transform to the sensor frame 'camera' (frames in the tree: lidar, odom); name " \
+        "one with --sensor-frame." in err
 
 
 @pytest.mark.parametrize(("clouds", "scan", "at"), [([1.5, 2.5], 1, 2.5), ([0.5, 1.5], 0, 0.5)])

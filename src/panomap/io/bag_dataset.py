@@ -148,6 +148,10 @@ class BagDataset(ScanReader):
         if not self.tree.edges:
             raise DataError(f"{self._root}: has no /tf transforms and no --odom-topic was given, "
                             "so its scans have no poses (or map with --odometry kiss-icp).")
+        if self.sensor_frame not in self.tree.frames():  # else its own root: identity poses
+            raise DataError(f"{self._root} {self.topic}: there is no transform to the sensor "
+                            f"frame '{self.sensor_frame}' (frames in the tree: "
+                            f"{', '.join(self.tree.frames())}); name one with --sensor-frame.")
         self.base_frame = (base_frame or self.tree.root(self.sensor_frame)).lstrip("/")
         self._poses = self.tree.lookup(self.base_frame, self.sensor_frame, self.times,
                                        f"{self._root} {self.topic}")
