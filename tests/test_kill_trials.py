@@ -1,5 +1,6 @@
 """Kill -9 during simulate, map and mesh on the tiny preset: 2 seeded trials each (the full 10
-per command, instances included, is `python benchmarks/kill_trials.py`; see BENCHMARKS.md)."""
+per command, instances and bench included, is `python benchmarks/kill_trials.py`; see
+BENCHMARKS.md)."""
 
 from __future__ import annotations
 
