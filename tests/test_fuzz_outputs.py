@@ -207,7 +207,8 @@ def test_tile_index(tiled_run, data):
 @FUZZ
 @given(st.data())
 def test_run_json_structure(viewer_run_dir, tiny_city, data):
-    from panomap.run import _READER_OPTIONS, Run
+    from panomap.run import Run
+    from panomap.run.folder import _READER_OPTIONS
 
     doc = {"data": str(tiny_city), "sequence": "00", "dataloader": "kitti"}
     for key in data.draw(st.lists(st.sampled_from(["data", "sequence", "dataloader", "options",
