@@ -107,7 +107,9 @@ def _placement(yaw: float) -> np.ndarray:
 def _fit_cfg(args) -> FitSettings:
     return FitSettings(iterations=args.iterations, max_points=args.max_points,
                        grid_resolution=48, refine_pose=not args.no_pose,
-                       mirror=not args.no_mirror, pose_learning_rate=args.pose_lr)
+                       mirror=not args.no_mirror, pose_learning_rate=args.pose_lr,
+                       observed_union_m=args.union_m, adapt_steps=args.adapt_steps,
+                       adapt_learning_rate=args.adapt_lr, adapt_anchor_weight=args.anchor_weight)
 
 
 def _mean(rows: list[dict]) -> dict:
@@ -127,6 +129,7 @@ def cmd_eval(args) -> None:
             print(json.dumps(rows[-1]), flush=True)
     by_type = {t: _mean([r for r in rows if r["type"] == t]) for t in args.types}
     out = {"prior": str(args.prior), "pose": not args.no_pose, "mirror": not args.no_mirror,
+           "adapt_steps": args.adapt_steps, "union_m": args.union_m,
            "by_type": by_type,
            "mean": _mean(rows), "cars": rows}
     print(json.dumps({"by_type": by_type, "mean": out["mean"]}, indent=1))
@@ -207,6 +210,13 @@ def main() -> None:
         p.add_argument("--no-pose", action="store_true", help="Fit z only (the old fit).")
         p.add_argument("--no-mirror", action="store_true", help="No mirrored points.")
         p.add_argument("--pose-lr", type=float, default=FitSettings.pose_learning_rate)
+        p.add_argument("--adapt-steps", type=int, default=0,
+                       help="Fine-tune the decoder on each car (0: off).")
+        p.add_argument("--adapt-lr", type=float, default=FitSettings.adapt_learning_rate)
+        p.add_argument("--anchor-weight", type=float, default=FitSettings.adapt_anchor_weight)
+        p.add_argument("--union-m", type=float, default=0.0,
+                       help="Replace the completion's faces this near the points by a mesh of "
+                       "the points, carving what the sensor saw through (0: off).")
         p.add_argument("--json", type=Path)
     args = ap.parse_args()
     torch.set_num_threads(1)

@@ -80,6 +80,18 @@ class InstanceConfig(Section):
     fit_shift_sigma_m: float = Field(0.3, gt=0.0, description="Its typical centre error.")
     fit_scale_sigma: float = Field(0.1, gt=0.0, description="Its typical relative size error.")
     seed: int = Field(0, description="Seed of the random subset of a car's points.")
+    observed_union_m: float = Field(
+        0.1, ge=0.0, description="The completion's faces this near the car's points (or their "
+        "mirror images) give way to a mesh of those points, and faces the sensor saw through "
+        "go (BENCHMARKS.md); 0 = the prior's surface alone.")
+    observed_points: int = Field(8000, ge=10, description="Points the union and the "
+                                 "adaptation use per car (random subset).")
+    adapt_steps: int = Field(0, ge=0, description="Fine-tune a copy of the decoder on each car "
+                             "for this many Adam steps (test-time adaptation); 0 = off.")
+    adapt_learning_rate: float = Field(3e-4, gt=0.0, description="Its step size.")
+    adapt_anchor_weight: float = Field(
+        0.3, ge=0.0, description="Weight holding the adapted SDF to the prior's away from the "
+        "points.")
 
 
 class PriorConfig(Section):

@@ -26,8 +26,10 @@ import numpy as np
 import torch
 
 from panomap.config import Config, InstanceConfig
+from panomap.instance.adapt import AdaptSettings, adapt_decoder
 from panomap.instance.box import CarBox
 from panomap.instance.prior import CarPrior, clamped_l1, latent_penalty
+from panomap.instance.union import union_mesh
 from panomap.mesh.unit_cube import mesh_unit_cube
 
 # FitSettings field <- the config's instance field. The config tree is the one source of the
@@ -40,7 +42,9 @@ CONFIG_FIELDS = {
     "refine_pose": "fit_pose", "pose_learning_rate": "fit_pose_learning_rate",
     "pose_weight": "fit_pose_weight", "yaw_sigma_rad": "fit_yaw_sigma_rad",
     "shift_sigma_m": "fit_shift_sigma_m", "scale_sigma": "fit_scale_sigma",
-    "mirror": "fit_mirror",
+    "mirror": "fit_mirror", "observed_union_m": "observed_union_m",
+    "dense_points": "observed_points", "adapt_steps": "adapt_steps",
+    "adapt_learning_rate": "adapt_learning_rate", "adapt_anchor_weight": "adapt_anchor_weight",
 }
 _DEFAULTS = Config().instance
 
@@ -70,6 +74,13 @@ class FitSettings:
     shift_sigma_m: float = _default("shift_sigma_m")
     scale_sigma: float = _default("scale_sigma")
     mirror: bool = _default("mirror")  # cars are left-right symmetric: mirror images are surface
+    # The completion's faces this near the points give way to a mesh of them (union.py).
+    observed_union_m: float = _default("observed_union_m")
+    dense_points: int = _default("dense_points")  # points the union and the adaptation use
+    # After the latent fit, fine-tune a copy of the decoder on this car's points (adapt.py).
+    adapt_steps: int = _default("adapt_steps")
+    adapt_learning_rate: float = _default("adapt_learning_rate")
+    adapt_anchor_weight: float = _default("adapt_anchor_weight")
 
     @classmethod
     def from_config(cls, cfg: InstanceConfig) -> FitSettings:
@@ -216,21 +227,22 @@ def surface_residual_m(mesh, pts: np.ndarray) -> float:
     return float(np.mean(d))
 
 
-def latent_mesh(prior: CarPrior, z: np.ndarray, resolution: int = 64):
+def latent_mesh(prior: CarPrior, z: np.ndarray, resolution: int = 64, decoder=None):
     """The prior's surface for code ``z`` in the unit cube (None if it has none); the decoder
-    runs on the prior's device."""
+    (the prior's, or ``decoder``, an adapted copy) runs on the prior's device."""
     dev = prior.latents.device
     zt = torch.as_tensor(z, dtype=torch.float32, device=dev)
-    return mesh_unit_cube(lambda p: prior.decoder(zt.expand(len(p), -1), p.to(dev)).cpu(),
-                          resolution)
+    dec = prior.decoder if decoder is None else decoder
+    return mesh_unit_cube(lambda p: dec(zt.expand(len(p), -1), p.to(dev)).cpu(), resolution)
 
 
 def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray | None,
             cfg: FitSettings) -> FitResult | None:
     """Complete one car from its world points (and their sensor origins); None if no surface."""
     rng = np.random.default_rng(cfg.seed)
+    all_pts = np.asarray(pts, dtype=np.float64)
     keep = rng.choice(len(pts), size=min(len(pts), cfg.max_points), replace=False)
-    pts = np.asarray(pts, dtype=np.float64)[keep]
+    pts = all_pts[keep]
     free_world = None
     if cfg.free_space and origins is not None:
         free_world = free_space_points(pts, np.asarray(origins, dtype=np.float64)[keep], cfg, rng)
@@ -248,4 +260,22 @@ def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray |
     if mesh is None:
         return None
     mesh.vertices = b.from_unit(mesh.vertices)
-    return FitResult(mesh, z, loss, b, flipped, surface_residual_m(mesh, pts))
+    # The residual judges the prior's own fit (the threshold's meaning): the adapted surface
+    # and the union below explain the points by construction.
+    residual = surface_residual_m(mesh, pts)
+    if cfg.adapt_steps > 0 or cfg.observed_union_m > 0:
+        dense = rng.choice(len(all_pts), size=min(len(all_pts), cfg.dense_points), replace=False)
+        dense_pts = all_pts[dense]
+    if cfg.adapt_steps > 0:  # b is the corrected box: b.to_unit gives canonical coordinates
+        org = None if origins is None else b.to_unit(np.asarray(origins, np.float64)[dense])
+        adapt = AdaptSettings(steps=cfg.adapt_steps, learning_rate=cfg.adapt_learning_rate,
+                              anchor_weight=cfg.adapt_anchor_weight, seed=cfg.seed)
+        decoder = adapt_decoder(prior, z, b.to_unit(dense_pts), org, adapt)
+        adapted = latent_mesh(prior, z, cfg.grid_resolution, decoder)
+        if adapted is not None:
+            adapted.vertices = b.from_unit(adapted.vertices)
+            mesh = adapted
+    if cfg.observed_union_m > 0 and origins is not None:
+        mesh = union_mesh(mesh, dense_pts, np.asarray(origins, np.float64)[dense], b,
+                          cfg.observed_union_m)
+    return FitResult(mesh, z, loss, b, flipped, residual)
