@@ -26,13 +26,9 @@ $(STAMP): pyproject.toml uv.lock
 demo: setup
 	$(BIN)/panomap demo
 
-# Two pytest workers, one test file each at a time (a file's tests share fixtures and temp
-# folders), so waits in one file (subprocesses, the browser, Ray's start) overlap work in the
-# other; the 20 slowest tests are listed, to keep an eye on the suite's cost.
-TEST_WORKERS ?= 2
 test: setup browser
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=20
+	$(BIN)/python -m pytest -q --durations=20
 
 # The viewer's tests drive Debian's headless Chromium through its chromedriver (no browser
 # download at run time); install both when they are missing (~50 s).
