@@ -53,12 +53,20 @@ def browser(tmp_path_factory):
 HANG_S = 300.0
 
 
+def _ctrl_c_works() -> None:
+    """The child's SIGINT as on a terminal. A suite started in the background by a script (`make
+    test &`, nohup) inherits SIGINT ignored, and Python then never raises KeyboardInterrupt: the
+    commands could not be stopped with Ctrl-C, and these tests hung until their guards."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(argv: list[str], pattern: str) -> tuple[subprocess.Popen, str]:
     """Run a panomap command until it prints a URL matching ``pattern``. A thread keeps reading
     its output into ``proc.lines`` (None at the end): a pipe nobody reads fills up, and a
     process blocked writing to it cannot stop on Ctrl-C."""
     proc = subprocess.Popen([*PANOMAP, *argv], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, env={**os.environ, "COLUMNS": "200"})
+                            text=True, env={**os.environ, "COLUMNS": "200"},
+                            preexec_fn=_ctrl_c_works)
     proc.lines = queue.Queue()
 
     def pump() -> None:
