@@ -106,3 +106,15 @@ def test_workers_without_ray_is_one_sentence_naming_the_extra(tmp_path, monkeypa
     assert "panomap[ray]" in err and err.count(".") <= 3 and "Traceback" not in err
     assert len(err.splitlines()) <= 2  # one sentence (rich may wrap it)
     assert not (tmp_path / "run").exists()  # refused before any work
+
+
+def test_ray_gets_the_longest_tiles_first():
+    from panomap.tiles.ray_runner import submission_order
+
+    def job(tid: str, n: int) -> TileJob:
+        return TileJob(tid=tid, config={}, data_root="", sequence="00", dataloader=None,
+                       keyframes=tuple(range(n)), box_min_m=(0, 0, 0), box_max_m=(1, 1, 1),
+                       tile_dir="", device="cpu")
+
+    jobs = [job("a", 20), job("b", 34), job("c", 5), job("d", 28)]
+    assert [j.tid for j in submission_order(jobs)] == ["b", "d", "a", "c"]

@@ -50,7 +50,7 @@ def run_on_ray(
             ray.init(address=address, log_to_driver=False, configure_logging=False)
     try:
         task = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(train_fn)
-        refs = {task.remote(job): job for job in jobs}
+        refs = {task.remote(job): job for job in submission_order(jobs)}
         pending = list(refs)
         with tqdm(total=len(jobs), desc=f"tiles on {workers} Ray workers", unit="tile",
                   disable=not progress, dynamic_ncols=True) as bar:
@@ -62,6 +62,13 @@ def run_on_ray(
     finally:
         if started:
             ray.shutdown()
+
+
+def submission_order(jobs: Sequence[TileJob]) -> list[TileJob]:
+    """The jobs, the most keyframes first. The map ends when its last tile does; started in
+    drive order, a long tile that comes last keeps one worker busy while the others idle, and
+    the longest-first order bounds that tail by the shortest tiles (LPT scheduling)."""
+    return sorted(jobs, key=lambda job: len(job.keyframes), reverse=True)
 
 
 def _start_local(ray, workers: int, attempts: int = 2) -> None:
