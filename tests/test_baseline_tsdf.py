@@ -88,3 +88,27 @@ def test_tsdf_fuses_the_static_street_and_drops_the_moving_car():
     car_box = (np.abs(res.vertices[:, 0] - 6) < 1.8) & (np.abs(res.vertices[:, 1] + 4) < 0.8)
     assert not np.any(car_box & (res.vertices[:, 2] > 0.4))  # no surface where the car drove
     assert set(np.unique(res.label_ids)) == {9, 13}  # road and building, no car
+
+
+def test_the_tsdf_mesh_repeats_byte_for_byte():
+    """Open3D meshes on several threads; the sorted mesh must not depend on their timing."""
+    scans = _scans(_street())
+    a, b = (run_tsdf(scans, DataConfig(), keyframe_every=1, progress=False) for _ in range(2))
+    assert len(a.faces) > 1000
+    assert a.vertices.tobytes() == b.vertices.tobytes() and a.faces.tobytes() == b.faces.tobytes()
+
+
+def test_canonical_mesh_keeps_the_triangles_and_their_winding():
+    from panomap.baseline.tsdf import canonical_mesh
+
+    box = trimesh.creation.box()
+    rng = np.random.default_rng(0)
+    perm = rng.permutation(len(box.vertices))
+    inv = np.argsort(perm)
+    shuffled_v, shuffled_f = box.vertices[perm], inv[box.faces][rng.permutation(len(box.faces))]
+    v1, f1 = canonical_mesh(box.vertices, box.faces)
+    v2, f2 = canonical_mesh(shuffled_v, shuffled_f)
+    assert np.array_equal(v1, v2) and np.array_equal(f1, f2)
+    normals = trimesh.Trimesh(v1, f1, process=False).face_normals
+    assert trimesh.Trimesh(v1, f1, process=False).is_watertight
+    assert np.allclose(np.sort(normals, axis=0), np.sort(box.face_normals, axis=0))

@@ -103,6 +103,25 @@ def run_tsdf(dataset, data: DataConfig, keyframe_every: int = 3, voxel_m: float 
                 lab_xyz, lab_ids = [x], [lab]
     mesh = vbg.extract_triangle_mesh(weight_threshold=weight_threshold).to_legacy()
     xyz, ids = _voxel_first(np.concatenate(lab_xyz), np.concatenate(lab_ids), voxel_m)
-    return TsdfResult(np.asarray(mesh.vertices), np.asarray(mesh.triangles, dtype=np.int64),
-                      xyz, ids, int(vbg.hashmap().size()),
+    vertices, faces = canonical_mesh(np.asarray(mesh.vertices),
+                                     np.asarray(mesh.triangles, dtype=np.int64))
+    return TsdfResult(vertices, faces, xyz, ids, int(vbg.hashmap().size()),
                       block_res**3 * BYTES_PER_VOXEL, time.perf_counter() - t0, len(keys))
+
+
+def canonical_mesh(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh with its vertices sorted by position and its faces by vertex ids.
+
+    Open3D extracts the triangles on several threads, so from run to run the same triangles
+    come in another order, and the points sampled from the mesh for scoring change with it
+    (F@0.5 by ~0.1 point on the tiny city). Sorted, the mesh and its scores repeat byte for byte.
+    Each face keeps its winding: it is only rotated to start at its smallest vertex id.
+    """
+    order = np.lexsort(vertices.T[::-1])
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    f = rank[faces]
+    first = np.argmin(f, axis=1)
+    rows = np.arange(len(f))[:, None]
+    f = f[rows, (first[:, None] + np.arange(3)) % 3]
+    return vertices[order], f[np.lexsort(f.T[::-1])]
