@@ -139,3 +139,27 @@ def test_bench_refuses_data_without_ground_truth(tmp_path):
                            str(tmp_path), "--quick"], capture_output=True, text=True)
     assert done.returncode == 2
     assert "ground_truth" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_result_made_under_other_settings_is_run_again(tmp_path):
+    from dataclasses import replace
+
+    from panomap.bench.experiments import QUICK
+    from panomap.bench.runner import load_result, result_path, settings_sha
+
+    def sha(settings) -> str:  # of the cpu.yaml row, as the bench builds it from its settings
+        return settings_sha(next(e for e in all_experiments(settings) if e.key == key), settings)
+
+    key = "preset_cpu"
+    path = result_path(tmp_path, key)
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"key": key, "settings_sha": sha(QUICK)}))
+    assert load_result(tmp_path, key, sha(QUICK))["key"] == key
+    for other in (replace(QUICK, eval_points=QUICK.eval_points * 10), replace(QUICK, seed=1),
+                  replace(QUICK, preset_iterations_per_keyframe=4)):
+        assert load_result(tmp_path, key, sha(other)) is None
+    # the short-training rows' length does not shape this row
+    assert load_result(tmp_path, key, sha(replace(QUICK, short_iterations=3))) is not None
+    path.write_text(json.dumps({"key": key}))  # written before results kept their settings
+    assert load_result(tmp_path, key, sha(QUICK)) is None
+    assert load_result(tmp_path, key) is not None  # --tables-only reads it as it is

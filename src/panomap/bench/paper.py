@@ -16,7 +16,7 @@ from pathlib import Path
 from rich.console import Console
 
 from panomap.bench.experiments import FULL, QUICK, BenchSettings, experiment_phases
-from panomap.bench.runner import load_result, run_experiment
+from panomap.bench.runner import load_result, run_experiment, settings_sha
 from panomap.io.atomic import atomic_write_text
 
 
@@ -34,7 +34,8 @@ def _growth(out: Path, data: Path, settings: BenchSettings, progress: bool,
     from panomap.bench.growth import memory_growth
 
     done = load_result(out, "growth")
-    if done is not None and done.get("requested_scans") == list(settings.growth_scans):
+    if done is not None and done.get("requested_scans") == list(settings.growth_scans) \
+            and done.get("settings") == _growth_settings(settings):
         return done
     con.rule(f"[bold]memory growth on '{settings.growth_city}' {settings.growth_scans}")
     if settings.growth_city != settings.city:  # else the bench city is the long sequence
@@ -42,8 +43,14 @@ def _growth(out: Path, data: Path, settings: BenchSettings, progress: bool,
                            max(settings.growth_scans))
     growth = memory_growth(data, settings.growth_scans, settings.tsdf_voxel_m, progress)
     growth["requested_scans"] = list(settings.growth_scans)
+    growth["settings"] = _growth_settings(settings)
     atomic_write_text(out / "results" / "growth.json", json.dumps(growth, indent=2))
     return growth
+
+
+def _growth_settings(settings: BenchSettings) -> dict:
+    return {"city": settings.growth_city, "seed": settings.seed,
+            "tsdf_voxel_m": settings.tsdf_voxel_m}
 
 
 def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
@@ -78,7 +85,8 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
     grow = None
     for phase, todo in enumerate(phases):
         for exp in todo:
-            done = load_result(out, exp.key)
+            # --tables-only shows what is there; a run reruns what other settings made
+            done = load_result(out, exp.key, None if tables_only else settings_sha(exp, settings))
             if tables_only:
                 if done is not None:
                     results[exp.key], timings[exp.key] = done, done.get("experiment_s")

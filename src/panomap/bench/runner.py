@@ -1,11 +1,14 @@
 """Run one bench experiment into ``OUT/runs/<key>/`` and keep its result in ``OUT/results/``.
 
 Resumable at two levels: a result file (written atomically, last) marks an experiment done and
-it is never run again; an interrupted training continues from its run folder's checkpoint.
+it is never run again while the bench's settings stay the same (the file keeps a hash of the
+experiment's config and the settings that shape it); an interrupted training continues from
+its run folder's checkpoint.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -21,9 +24,22 @@ def result_path(out: Path, key: str) -> Path:
     return Path(out) / "results" / f"{key}.json"
 
 
-def load_result(out: Path, key: str) -> dict | None:
+def load_result(out: Path, key: str, settings_sha: str | None = None) -> dict | None:
+    """The result file of ``key``; with ``settings_sha``, None when it was made under other
+    settings (or before results kept theirs), so that the experiment runs again."""
     path = result_path(out, key)
-    return json.loads(path.read_text()) if path.is_file() else None
+    result = json.loads(path.read_text()) if path.is_file() else None
+    if result is not None and settings_sha is not None \
+            and result.get("settings_sha") != settings_sha:
+        return None
+    return result
+
+
+def settings_sha(exp: Experiment, settings: BenchSettings) -> str:
+    """What an experiment's result depends on: its whole config, the city and the TSDF voxel."""
+    what = {"config": experiment_config(exp, settings).model_dump(mode="json"),
+            "city": settings.city, "seed": settings.seed, "tsdf_voxel_m": settings.tsdf_voxel_m}
+    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _save_result(out: Path, key: str, result: dict) -> None:
@@ -60,8 +76,10 @@ def run_panomap(cfg: Config, data: Path, run_dir: Path, progress: bool) -> dict:
 
 def run_experiment(exp: Experiment, settings: BenchSettings, data: Path, out: Path,
                    progress: bool = True) -> dict:
-    """The experiment's result, from its result file if it already finished."""
-    done = load_result(out, exp.key)
+    """The experiment's result, from its result file if it already finished with these
+    settings."""
+    sha = settings_sha(exp, settings)
+    done = load_result(out, exp.key, sha)
     if done is not None:
         return done
     cfg = experiment_config(exp, settings)
@@ -82,7 +100,8 @@ def run_experiment(exp: Experiment, settings: BenchSettings, data: Path, out: Pa
     else:
         raise ValueError(f"unknown bench method {exp.method!r}")
     result = {**result, "key": exp.key, "labels": exp.labels, "preset": exp.preset,
-              "overrides": exp.overrides, "experiment_s": time.perf_counter() - t0}
+              "overrides": exp.overrides, "settings_sha": sha,
+              "experiment_s": time.perf_counter() - t0}
     _save_result(out, exp.key, _plain(result))
     return result
 
