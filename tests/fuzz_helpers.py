@@ -8,6 +8,7 @@ shrinks it to the smallest such input). Runs are derandomized, so CI sees the sa
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections import Counter
 from collections.abc import Callable
@@ -30,6 +31,14 @@ FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database
 def scratch():
     with tempfile.TemporaryDirectory(prefix="panomap_fuzz_") as d:
         yield Path(d)
+
+
+@contextmanager
+def copied_run(src: Path):
+    """A scratch copy ``<scratch>/run`` of the run folder ``src``, for one case to mutate."""
+    with scratch() as d:
+        shutil.copytree(src, d / "run")
+        yield d / "run"
 
 
 # (file name, "read" | "refused") -> count, for benchmarks/fuzz_readers.py's table.

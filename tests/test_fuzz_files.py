@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -19,7 +18,7 @@ from panomap.instance.instances_json import read_completed, read_truth
 from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME
 
 sys.path.insert(0, str(Path(__file__).parent))
-from fuzz_helpers import FUZZ, mutate, reads_or_names, scratch  # noqa: E402
+from fuzz_helpers import FUZZ, copied_run, mutate, reads_or_names, scratch  # noqa: E402
 
 JSON = st.recursive(
     st.none() | st.booleans() | st.integers(-2**40, 2**40) | st.floats() | st.text(max_size=8),
@@ -132,9 +131,7 @@ def test_run_folders(street_run, data):
     from panomap.scene import SceneMap
     from panomap.scene.trainer import Trainer
 
-    with scratch() as d:
-        run = d / "run"
-        shutil.copytree(street_run, run)
+    with copied_run(street_run) as run:
         name = data.draw(st.sampled_from([SCENE_MODEL_NAME, CHECKPOINT_NAME, "config.yaml",
                                           "run.json"]))
         path = run / name
@@ -151,7 +148,7 @@ def test_run_folders(street_run, data):
         elif name == CHECKPOINT_NAME:
             trainer = Trainer(Run(street_run).config, StreetDataset(num_scans=2, beams=8,
                                                                   azimuths=90),
-                              d / "out", torch.device("cpu"))
+                              run.parent / "out", torch.device("cpu"))
             reads_or_names(lambda: trainer.load_checkpoint(path, force=True), path)
         elif name == "config.yaml":
             reads_or_names(lambda: Run.open(run).config, path)

@@ -16,7 +16,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).parent))
-from fuzz_helpers import FUZZ, mutate, reads_or_names, scratch  # noqa: E402
+from fuzz_helpers import FUZZ, copied_run, mutate, reads_or_names  # noqa: E402
 from test_fuzz_files import JSON  # noqa: E402
 
 from panomap.config import EvalConfig  # noqa: E402
@@ -90,9 +90,7 @@ def viewer_run_dir(tmp_path_factory) -> Path:
 def test_scene_mesh_as_eval_and_the_viewer_read_it(viewer_run_dir, data):
     from panomap.viz.viewer.run_scene import run_scene
 
-    with scratch() as d:
-        run = d / "run"
-        shutil.copytree(viewer_run_dir, run)
+    with copied_run(viewer_run_dir) as run:
         path = run / "mesh" / "scene.ply"
         path.parent.mkdir()
         _mutated_mesh(data, path, "scene")
@@ -107,9 +105,7 @@ def test_scene_mesh_as_eval_and_the_viewer_read_it(viewer_run_dir, data):
 def test_panoptic_mesh_as_the_viewer_reads_it(viewer_run_dir, data):
     from panomap.viz.viewer.run_scene import run_scene
 
-    with scratch() as d:
-        run = d / "run"
-        shutil.copytree(viewer_run_dir, run)
+    with copied_run(viewer_run_dir) as run:
         (run / "mesh").mkdir()
         _valid_mesh(run / "mesh" / "scene.ply", "scene")
         (run / "instances").mkdir()
@@ -179,10 +175,8 @@ def test_tile_index(tiled_run, data):
     from panomap.scene import SceneMap
     from panomap.tiles.index import read_index
 
-    with scratch() as d:
-        run = d / "run"
-        shutil.copytree(tiled_run, run)
-        (run / "link").symlink_to(d)  # a link out of the run folder
+    with copied_run(tiled_run) as run:
+        (run / "link").symlink_to(run.parent)  # a link out of the run folder
         path = run / "tiles.json"
         raw = path.read_bytes()
         if data.draw(st.booleans()):
@@ -217,9 +211,7 @@ def test_run_json_structure(viewer_run_dir, tiny_city, data):
             ["", "..", "/etc", "../../..", "\x00", "kitti", "folder", "rosbag", "bogus", "99",
              str(tiny_city / "sequences"), {k: "x" for k in _READER_OPTIONS},
              {"__import__": "os"}]))
-    with scratch() as d:
-        run = d / "run"
-        shutil.copytree(viewer_run_dir, run)
+    with copied_run(viewer_run_dir) as run:
         path = run / "run.json"
         path.write_text(json.dumps(doc))
         dataset = reads_or_dataset(lambda: Run.open(run).dataset(), path, doc)
