@@ -175,7 +175,9 @@ def check_bench(out: Path, ref: dict, partial: bool) -> tuple[list[str], dict]:
     if gap > 0.5:
         problems.append(f"F@0.5 differs by {gap:.3f} points")
     identical = state["results"] == ref["results"] and state["models"] == ref["models"]
-    return problems, {"fscore_max_diff_points": round(gap, 3), "results_identical": identical}
+    differ = sorted(k for k, r in state["results"].items() if r != ref["results"].get(k))
+    return problems, {"fscore_max_diff_points": round(gap, 3), "results_identical": identical,
+                      "results_differ": differ}
 
 
 def check_partial(name: str, out: Path, ref: dict[str, str]) -> list[str]:
@@ -260,6 +262,15 @@ def trials(work: Path, names: list[str], count: int, seed: int, log=print,
     ref_f = None
     rng = np.random.default_rng(seed)
     report = {"timing_s": timing, "commands": {}}
+
+    def record(name: str, i: int, row: dict, rows: list[dict], scratch: Path) -> None:
+        """Log the trial, drop its folder and save the report so far."""
+        log(f"{name} trial {i}: {row}")
+        rows.append(row)
+        shutil.rmtree(scratch, ignore_errors=True)
+        report["commands"][name] = _summary(count, rows)
+        _save(report, report_path)
+
     for name in names:
         rows = []
         for i in range(count):
@@ -279,11 +290,7 @@ def trials(work: Path, names: list[str], count: int, seed: int, log=print,
                 after, extra = check_bench(cmd.out, ref_bench, partial=False)
                 row |= {"partial_problems": problems, "rerun_problems": after, **extra}
                 row["ok"] = not problems and not after
-                log(f"{name} trial {i}: {row}")
-                rows.append(row)
-                shutil.rmtree(cmd.out.parent, ignore_errors=True)
-                report["commands"][name] = _summary(count, rows)
-                _save(report, report_path)
+                record(name, i, row, rows, cmd.out.parent)
                 continue
             ref = ref_trees["simulate" if name == "simulate" else "run"]
             problems = check_partial(name, cmd.out, ref) if killed else []
@@ -304,11 +311,7 @@ def trials(work: Path, names: list[str], count: int, seed: int, log=print,
                 diff = sorted(k for k in want if after.get(k) != want[k])
                 row["rerun_differs"] = diff
                 row["ok"] = not problems and not diff
-            log(f"{name} trial {i}: {row}")
-            rows.append(row)
-            shutil.rmtree(cmd.out.parent, ignore_errors=True)
-            report["commands"][name] = _summary(count, rows)
-            _save(report, report_path)
+            record(name, i, row, rows, cmd.out.parent)
     return report
 
 
