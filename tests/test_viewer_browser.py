@@ -94,8 +94,8 @@ def _wait_line(proc: subprocess.Popen, prefix: str) -> None:
     raise AssertionError(f"the command exited ({proc.wait()}) before printing {prefix!r}")
 
 
-def _stop(proc: subprocess.Popen) -> int:
-    proc.send_signal(signal.SIGINT)  # Ctrl-C: the commands stop cleanly on it
+def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> int:
+    proc.send_signal(sig)  # Ctrl-C, or `kill`'s SIGTERM: the commands stop cleanly on both
     try:
         return proc.wait(timeout=HANG_S)
     finally:
@@ -232,7 +232,7 @@ def test_map_view_shows_the_map_growing(browser, tiny_city, viewer_run, tmp_path
         live_img = _canvas(browser)
         assert _share(live_img, ROAD) > 0.005 and float((live_img.min(axis=2) >= 250).mean()) < 0.95
     finally:
-        assert _stop(proc) == 0
+        assert _stop(proc, signal.SIGTERM) == 0  # the `view` fixture stops with Ctrl-C
     viewer = json.loads((run / "map_summary.json").read_text())["viewer"]
     kfs = [r["keyframe"] for r in viewer["log"]]
     assert kfs[0] == 1 and kfs == sorted(kfs) and viewer["refreshes"] == len(kfs)

@@ -34,7 +34,7 @@ def view(
 
     from panomap.viz.viewer.run_scene import check_viewable, run_scene
     from panomap.viz.viewer.scene import ViewScene, base_meta
-    from panomap.viz.viewer.server import ViewerServer
+    from panomap.viz.viewer.server import ViewerServer, stop_on_sigterm
 
     con = Console()
     check_viewable(run_dir)
@@ -52,7 +52,8 @@ def view(
         con.print(f"panomap viewer: {server.url}  ({s.num_faces:,} triangles, "
                   f"{len(s.meta.get('cars', []))} cars; Ctrl-C stops)", highlight=False)
         sys.stdout.flush()
-        server.serve_forever()
+        with stop_on_sigterm():
+            server.serve_forever()
     except KeyboardInterrupt:
         pass
     finally:

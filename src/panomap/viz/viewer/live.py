@@ -15,6 +15,7 @@ import numpy as np
 from panomap.config import Config, MeshConfig
 from panomap.viz.loss import LossHistory
 from panomap.viz.viewer.scene import ViewScene, add_loss, add_mesh_layer, add_trajectory, base_meta
+from panomap.viz.viewer.server import ViewerServer, stop_on_sigterm
 
 
 class LiveView:
@@ -115,8 +116,6 @@ def start_live_view(cfg: Config, title: str, every: int, host: str, port: int,
 
     from rich.console import Console
 
-    from panomap.viz.viewer.server import ViewerServer
-
     m = cfg.mesh
     res = coarse_factor * m.resolution_m
     # The near-the-map mask must stay at least a coarse cell wide, or it cuts the coarse surface.
@@ -143,8 +142,9 @@ def keep_serving(live: LiveView) -> None:
         live.refresh(live.trainer, "training done", done=True)
     print(f"training done; the live view stays at {live.server.url} until Ctrl-C", flush=True)
     try:
-        while True:
-            time.sleep(3600)
+        with stop_on_sigterm():
+            while True:
+                time.sleep(3600)
     except KeyboardInterrupt:
         pass
     finally:

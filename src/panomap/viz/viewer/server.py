@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import errno
 import json
+import signal
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from urllib.parse import urlsplit
@@ -24,6 +27,25 @@ STATIC_FILES = {"index.html": "text/html; charset=utf-8", "app.js": "text/javasc
                 "three.bundle.js": "text/javascript", "style.css": "text/css"}
 _CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
         "img-src 'self' data:; connect-src 'self'; object-src 'none'; base-uri 'none'")
+
+
+@contextmanager
+def stop_on_sigterm() -> Iterator[None]:
+    """While serving, SIGTERM (``kill``, a service manager's or a container's stop) ends the
+    command as Ctrl-C does: the server closes its socket and the command exits 0. By default
+    SIGTERM ends the process at once, mid-response and without the commands' own cleanup."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set handlers
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def static_bytes(name: str) -> bytes:
