@@ -78,7 +78,8 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
     # eval-instances scores the completions (and the fast baselines) against the true meshes.
     try:
         main(["eval-instances", str(run),
-              "--methods", "prior,poisson,bpa,scene", "--num-points", "3000", "--render"])
+              "--methods", "prior,poisson,bpa,scene", "--num-points", "3000", "--render",
+              "--config", str(run / "config.yaml")])
     except SystemExit as err:
         assert err.code in (0, None)
     report = json.loads((run / "instances" / "eval.json").read_text())

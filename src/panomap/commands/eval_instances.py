@@ -23,6 +23,7 @@ def eval_instances(
         "--siren-steps", min=1, help="Adam steps of the SIREN baseline per car.")] = 500,
     render: Annotated[bool, typer.Option(
         "--render", help="Write RUN/instances/compare/<id>.png.")] = False,
+    config: options.Config = None,
     sets: options.Set = None,
 ) -> None:
     """CD (both) and F@0.05/0.1 m of every method against the true car meshes."""
@@ -34,7 +35,7 @@ def eval_instances(
     from panomap.run import Run
 
     run = Run.open(run_dir)
-    cfg = options.resolve(None, sets, run.config)
+    cfg = options.resolve(config, sets, run.config)
     if cfg.train.num_threads:
         torch.set_num_threads(cfg.train.num_threads)
     chosen = [m.strip() for m in methods.split(",") if m.strip()]
