@@ -5,6 +5,10 @@ Each input used to raise something other than a one-sentence PanomapError naming
 
 from __future__ import annotations
 
+import re
+import subprocess
+import sys
+
 import pytest
 
 from panomap.errors import DataError
@@ -100,6 +104,29 @@ def test_a_mesh_ply_with_a_face_index_past_its_vertices(tmp_path):
     path.write_bytes(bytes(raw))
     with pytest.raises(DataError, match="scene.ply: .*outside its 8 vertices"):
         read_semantic_ply(path)
+
+
+@pytest.mark.parametrize("edit, why", [
+    ({"end_header": "element vertex -1\nend_header"}, "declares -1 'vertex' elements"),
+    ({"element face 4": "element face -4"}, "declares -4 'face' elements"),
+    ({"element face 4": "element face 4_000_000_000"}, "header declares 4000000000 points"),
+    ({"element face 4": "element face +4000000000"}, "header declares 4000000000 points"),
+])
+def test_a_mesh_ply_with_a_negative_or_odd_element_count(tmp_path, edit, why):
+    """Found by test_panoptic_mesh_as_the_viewer_reads_it beside two CPU burners (issue 9's
+    series, 2026-12-17): a panoptic.ply ending in `element vertex -1` (no properties) made
+    numpy divide by its zero record size, and SIGFPE killed the whole test process ("Fatal
+    Python error: Floating point exception"). plyfile reads counts with int(), so "+4e9" and
+    "4_000_000_000" are counts too and must meet the size check. Each read runs in a child
+    process, so that a regression fails this test and not the suite."""
+    path = _cube_ply(tmp_path / "panoptic.ply", **edit)
+    code = ("import sys\nfrom panomap.errors import DataError\nfrom panomap.mesh.ply import "
+            "read_semantic_ply\ntry:\n    read_semantic_ply(sys.argv[1])\nexcept DataError as e:"
+            "\n    print(e)\n    sys.exit(2)\n")
+    done = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 2, (done.returncode, done.stderr[-2000:])
+    assert re.search(f"panoptic.ply: .*{re.escape(why)}", done.stdout), done.stdout
 
 
 def test_run_json_whose_data_is_null(tmp_path):

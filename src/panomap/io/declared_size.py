@@ -152,16 +152,28 @@ def _check_compressed_block(path: Path, start: int, raw_bytes: int) -> None:
                                     f"bytes for {raw_bytes} bytes of points")
 
 
+def _ply_count(word: str) -> int | None:
+    """An element count as plyfile reads it (``int()``: also "+5" and "1_000")."""
+    try:
+        return int(word)
+    except ValueError:
+        return None
+
+
 def check_ply(path: Path) -> None:
     """Every PLY element's count against the file size (binary: exact record sizes)."""
     header = _header(path, b"end_header")
     fmt = next((p[1] for p in header if p[:1] == ["format"] and len(p) > 1), "ascii")
     need, element, total = 0, None, 0
     for p in header:
-        if p[:1] == ["element"] and len(p) == 3 and p[2].lstrip("-").isdigit():
+        if p[:1] == ["element"] and len(p) == 3 and _ply_count(p[2]) is not None:
+            count = _ply_count(p[2])
+            if count < 0:  # numpy divides by the record size; with no properties that is 0
+                raise DataError(f"{path}: its header declares {count} '{p[1]}' elements "
+                                "(damaged file).")
             need += element[0] * max(element[1], 1) if element else 0
-            element = [int(p[2]), 0]
-            total = max(total, int(p[2]))
+            element = [count, 0]
+            total = max(total, count)
         elif p[:1] == ["property"] and element is not None and len(p) >= 3:
             element[1] += 1 if p[1] == "list" else _PLY_SIZES.get(p[1], 1)
     if element:
