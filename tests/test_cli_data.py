@@ -80,3 +80,17 @@ def test_info_unknown_dataloader_exits_2(kitti_mini):
     res = _cli("info", str(kitti_mini), "--dataloader", "kitty")
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert "--dataloader kitty: no such dataloader" in res.stderr
+
+
+def test_info_on_an_empty_times_file_is_one_sentence_without_numpy_warnings(tmp_path, kitti_mini):
+    import shutil
+
+    data = tmp_path / "kitti"
+    shutil.copytree(kitti_mini, data, symlinks=True)
+    times = next(data.glob("sequences/*/times.txt"))
+    times.write_text("")
+    res = _cli("info", str(data))
+    assert res.returncode == 2, res.stdout
+    lines = [x for x in res.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "Warning" not in res.stderr, res.stderr
+    assert lines[0].startswith(f"error: {times}: holds 0 times for ")

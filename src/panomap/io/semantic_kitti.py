@@ -7,6 +7,7 @@ any work starts); points and labels are read only when a scan is indexed.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import ClassVar
 
@@ -108,7 +109,9 @@ class SemanticKittiSequence(ScanFiles):
         if not path.is_file():
             return None
         try:
-            times = np.loadtxt(path, dtype=np.float64, ndmin=1)
+            with warnings.catch_warnings():  # an empty file: numpy warns, then the count check
+                warnings.simplefilter("ignore", UserWarning)  # below says it in one sentence
+                times = np.loadtxt(path, dtype=np.float64, ndmin=1)
         except ValueError:
             raise DataError(f"{path}: holds a non-numeric time.") from None
         if len(times) != len(self.scan_paths):
