@@ -29,7 +29,7 @@ def _scene_mesh_from_ground_truth(gt_dir, out_path) -> tuple[int, int]:
     return len(faces), int(np.sum(f["semantic_raw"] == 10))
 
 
-def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path, capsys) -> None:
+def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path) -> None:
     # The run records its data and config, so `instances RUN` needs nothing else, and it runs
     # with the run's train.num_threads, not torch's default.
     # Five Adam steps make rough cars: the residual threshold is raised so that every car is
@@ -84,8 +84,6 @@ def test_instances_command_writes_a_panoptic_map(tiny_city, tmp_path, capsys) ->
         assert err.code in (0, None)
     report = json.loads((run / "instances" / "eval.json").read_text())
     assert [c["instance_id"] for c in report["cars"]] == ids
-    assert list(report["not_repeatable"]) == ["poisson"]
-    assert "note: poisson: Open3D's Poisson solver" in capsys.readouterr().out
     assert all((run / "instances" / "compare" / f"{i}.png").stat().st_size > 1000 for i in ids)
     prior_cd = report["mean_own"]["prior"]["chamfer_l1_m"]
     assert 0.0 < prior_cd < 0.5

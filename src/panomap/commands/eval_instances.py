@@ -49,8 +49,6 @@ def eval_instances(
         table.add_row(*row)
     con = Console()
     con.print(table)
-    for method, why in report["not_repeatable"].items():
-        con.print(f"note: {method}: {why}", highlight=False)
     con.print(f"wrote {run.instances_dir / 'eval.json'}")
 
 

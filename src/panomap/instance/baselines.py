@@ -43,11 +43,16 @@ def _to_trimesh(o3d_mesh):
 
 
 def poisson_mesh(points, origins, box: CarBox, depth: int = 8, density_quantile: float = 0.05):
-    """Screened Poisson; low-density (extrapolated) vertices and anything outside the box go."""
+    """Screened Poisson; low-density (extrapolated) vertices and anything outside the box go.
+
+    One thread: PoissonRecon's threaded path segfaults now and then (Open3D issue #6828; it
+    killed a whole test suite here under load), and with one thread its mesh also repeats.
+    """
     import open3d as o3d
 
     pcd = oriented_cloud(points, origins)
-    mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(pcd, depth=depth)
+    mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(
+        pcd, depth=depth, n_threads=1)
     dens = np.asarray(dens)
     drop = dens < np.quantile(dens, density_quantile)
     drop |= ~box.contains(np.asarray(mesh.vertices), 0.3)

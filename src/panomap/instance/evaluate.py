@@ -29,10 +29,6 @@ from panomap.viz.cars import render_comparison
 # "chosen" is what the panoptic map holds: the prior's completion where it fitted the car's
 # points, the scene crop where the pipeline kept the scene's geometry (``"completion": "scene"``).
 METHODS = ("prior", "poisson", "bpa", "siren", "scene", "chosen")
-# Methods whose meshes change from run to run with the same inputs (benchmarks/mesher_repeat.py:
-# 4 Poisson runs gave 4 different meshes, also after sorting; ball pivoting repeats).
-NOT_REPEATABLE = {"poisson": "Open3D's Poisson solver runs on several threads and its mesh "
-                             "changes slightly from run to run, so its row can move a little."}
 
 
 @dataclass(frozen=True)
@@ -145,8 +141,7 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
                               obs["points"], gt_mesh, meshes, row["methods"])
         cars.append(row)
     report = {"num_cars": len(cars), "cars": cars, "mean": _means(cars, cfg.methods, True),
-              "mean_own": _means(cars, cfg.methods, False),
-              "not_repeatable": {m: NOT_REPEATABLE[m] for m in cfg.methods if m in NOT_REPEATABLE}}
+              "mean_own": _means(cars, cfg.methods, False)}
     atomic_write_text(run_dir / "instances" / "eval.json", json.dumps(report, indent=1) + "\n")
     return report
 
