@@ -109,7 +109,9 @@ def _fit_cfg(args) -> FitSettings:
                        grid_resolution=48, refine_pose=not args.no_pose,
                        mirror=not args.no_mirror, pose_learning_rate=args.pose_lr,
                        observed_union_m=args.union_m, adapt_steps=args.adapt_steps,
-                       adapt_learning_rate=args.adapt_lr, adapt_anchor_weight=args.anchor_weight)
+                       adapt_learning_rate=args.adapt_lr, adapt_anchor_weight=args.anchor_weight,
+                       height_extra_m=() if args.no_height else FitSettings.height_extra_m,
+                       ground_depth_m=None if args.no_ground else FitSettings.ground_depth_m)
 
 
 def _mean(rows: list[dict]) -> dict:
@@ -129,6 +131,7 @@ def cmd_eval(args) -> None:
             print(json.dumps(rows[-1]), flush=True)
     by_type = {t: _mean([r for r in rows if r["type"] == t]) for t in args.types}
     out = {"prior": str(args.prior), "pose": not args.no_pose, "mirror": not args.no_mirror,
+           "height": not args.no_height, "ground": not args.no_ground,
            "adapt_steps": args.adapt_steps, "union_m": args.union_m,
            "by_type": by_type,
            "mean": _mean(rows), "cars": rows}
@@ -209,6 +212,10 @@ def main() -> None:
         p.add_argument("--max-points", type=int, default=1000)
         p.add_argument("--no-pose", action="store_true", help="Fit z only (the old fit).")
         p.add_argument("--no-mirror", action="store_true", help="No mirrored points.")
+        p.add_argument("--no-height", action="store_true",
+                       help="No taller boxes for cars cut off at the top beam.")
+        p.add_argument("--no-ground", action="store_true",
+                       help="No free space below the ground.")
         p.add_argument("--pose-lr", type=float, default=FitSettings.pose_learning_rate)
         p.add_argument("--adapt-steps", type=int, default=0,
                        help="Fine-tune the decoder on each car (0: off).")

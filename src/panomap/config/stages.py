@@ -80,6 +80,15 @@ class InstanceConfig(Section):
     fit_shift_sigma_m: float = Field(0.3, gt=0.0, description="Its typical centre error.")
     fit_scale_sigma: float = Field(0.1, gt=0.0, description="Its typical relative size error.")
     seed: int = Field(0, description="Seed of the random subset of a car's points.")
+    fit_ground_depth_m: float | None = Field(
+        0.03, ge=0.0, description="Points this far below the box's floor (the ground) are free "
+        "space for the fit: cars stand on the ground. None = off.")
+    sensor_top_elevation_deg: float = Field(
+        2.0, description="The sensor's highest beam (the HDL-64E's): a car hit by it may be "
+        "taller than its points show.")
+    censored_height_extra_m: tuple[float, ...] = Field(
+        (0.2, 0.4, 0.6, 0.8), description="Such a car's box is also fitted this much taller "
+        "(standing on the same floor); the best-explaining height wins. () = off.")
     observed_union_m: float = Field(
         0.1, ge=0.0, description="The completion's faces this near the car's points (or their "
         "mirror images) give way to a mesh of those points, and faces the sensor saw through "

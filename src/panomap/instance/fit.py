@@ -5,8 +5,10 @@ the paper, and optional (off by default: it did not measurably help, see BENCHMA
 on the sensor rays in front of each hit are free space and must have SDF >= 0 (a hinge).
 The fit starts from the training code that explains the points best, runs Adam on z with the
 decoder frozen, and is done for both headings of the box; the heading with the lower loss wins
-(the 180-degree ambiguity). The winner is meshed by marching cubes on the unit cube and mapped
-back to the world.
+(the 180-degree ambiguity). A box cut off at the sensor's top beam is also tried taller, and the
+height is chosen the same way; points just below the ground are free space
+(:mod:`panomap.instance.ground`). The winner is meshed by marching cubes on the unit cube and
+mapped back to the world.
 
 Detected boxes are wrong by a few degrees, decimetres and per cent, so the fit also refines a
 small pose correction of the box (yaw, a shift and an isotropic scale, :class:`PoseCorrection`)
@@ -28,6 +30,7 @@ import torch
 from panomap.config import Config, InstanceConfig
 from panomap.instance.adapt import AdaptSettings, adapt_decoder
 from panomap.instance.box import CarBox
+from panomap.instance.ground import ground_points, height_candidates
 from panomap.instance.prior import CarPrior, clamped_l1, latent_penalty
 from panomap.instance.union import union_mesh
 from panomap.mesh.unit_cube import mesh_unit_cube
@@ -45,6 +48,8 @@ CONFIG_FIELDS = {
     "mirror": "fit_mirror", "observed_union_m": "observed_union_m",
     "dense_points": "observed_points", "adapt_steps": "adapt_steps",
     "adapt_learning_rate": "adapt_learning_rate", "adapt_anchor_weight": "adapt_anchor_weight",
+    "top_elevation_deg": "sensor_top_elevation_deg", "height_extra_m": "censored_height_extra_m",
+    "ground_depth_m": "fit_ground_depth_m",
 }
 _DEFAULTS = Config().instance
 
@@ -81,6 +86,10 @@ class FitSettings:
     adapt_steps: int = _default("adapt_steps")
     adapt_learning_rate: float = _default("adapt_learning_rate")
     adapt_anchor_weight: float = _default("adapt_anchor_weight")
+    # A box cut off at the sensor's top beam is also fitted taller by these (height.py).
+    top_elevation_deg: float = _default("top_elevation_deg")
+    height_extra_m: tuple[float, ...] = _default("height_extra_m")
+    ground_depth_m: float | None = _default("ground_depth_m")  # free space below the floor
 
     @classmethod
     def from_config(cls, cfg: InstanceConfig) -> FitSettings:
@@ -247,11 +256,15 @@ def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray |
     if cfg.free_space and origins is not None:
         free_world = free_space_points(pts, np.asarray(origins, dtype=np.float64)[keep], cfg, rng)
     best = None
-    for flipped, b in ((False, box), (True, box.flipped())):
+    boxes = height_candidates(box, all_pts, origins, cfg.top_elevation_deg, cfg.height_extra_m)
+    for flipped, b in ((f, c.flipped() if f else c) for c in boxes for f in (False, True)):
         free = None
         if free_world is not None:
             free = b.to_unit(free_world)
             free = free[np.all(np.abs(free) < 0.5, axis=1)]
+        if cfg.ground_depth_m is not None:
+            below = b.to_unit(ground_points(b, cfg.ground_depth_m))
+            free = below if free is None else np.concatenate([free, below])
         z, loss, correction = fit_latent(prior, b.to_unit(pts), free, cfg, b.unit_scale)
         if best is None or loss < best[1]:
             best = (z, loss, correction.apply(b), flipped)
