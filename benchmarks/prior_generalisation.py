@@ -90,13 +90,16 @@ def complete(prior, car, view_cfg: ViewSettings, fit_cfg: FitSettings, box_error
         box = fit_box(view.points, view.origins, ground_z=0.0)
     else:
         box = perturb_box(view.box, *box_error, seed=seed)
+    t0 = time.process_time()
     result = fit_car(prior, box, view.points, view.origins, fit_cfg)
+    fit_cpu_s = time.process_time() - t0
     truth = car.mesh.copy().apply_transform(_placement(yaw))
     score = score_completion(None if result is None else result.mesh, truth, EvalSettings())
     return {"type": car.car_type, "seed": car.seed, "points": len(view.points),
             "cd_l1_m": None if score is None else score["chamfer_l1_m"],
             "f_0.1": None if score is None else score["f_0.1"],
-            "residual_m": None if result is None else result.residual_m}
+            "residual_m": None if result is None else result.residual_m,
+            "fit_cpu_s": round(fit_cpu_s, 2)}
 
 
 def _placement(yaw: float) -> np.ndarray:

@@ -22,15 +22,23 @@ from panomap.sim.cars import HELDOUT_SEED_BASE, make_car, make_primitive_car
 BOX = CarBox(np.array([3.0, -2.0, 1.05]), np.array([6.0, 2.1, 2.1]), 0.7)  # floor at z = 0
 
 
-def _at_elevation(deg: float) -> tuple[np.ndarray, np.ndarray]:
-    origins = np.zeros((2, 3))
-    pts = np.array([[10.0, 0.0, 10.0 * np.tan(np.radians(deg))], [10.0, 1.0, -1.0]])
-    return pts, origins
+def _wall(top_deg: float, roof_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A vertical wall 10 m ahead of a sensor at the origin, up to ``top_deg`` of elevation, and
+    a flat roof ``roof_m`` deep on top of it."""
+    top = 10.0 * np.tan(np.radians(top_deg))
+    y, z = np.meshgrid(np.linspace(-1.0, 1.0, 41), np.linspace(-1.0, top, 41))
+    pts = [np.stack([np.full(y.size, 10.0), y.ravel(), z.ravel()], axis=1)]
+    if roof_m > 0:
+        x, y = np.meshgrid(np.linspace(10.0, 10.0 + roof_m, 41), np.linspace(-1.0, 1.0, 41))
+        pts.append(np.stack([x.ravel(), y.ravel(), np.full(x.size, top)], axis=1))
+    pts = np.concatenate(pts)
+    return pts, np.zeros_like(pts)
 
 
-def test_a_point_on_the_top_beam_means_the_top_may_be_cut_off() -> None:
-    assert top_is_censored(*_at_elevation(1.9), top_elevation_deg=2.0)
-    assert not top_is_censored(*_at_elevation(1.0), top_elevation_deg=2.0)
+def test_a_wall_up_to_the_top_beam_means_the_top_is_cut_off() -> None:
+    assert top_is_censored(*_wall(1.9), top_elevation_deg=2.0)
+    assert not top_is_censored(*_wall(1.0), top_elevation_deg=2.0)  # below the top beam
+    assert not top_is_censored(*_wall(1.9, roof_m=2.0), top_elevation_deg=2.0)  # a roof: seen
 
 
 def test_taller_boxes_stand_on_the_same_floor() -> None:
@@ -38,11 +46,11 @@ def test_taller_boxes_stand_on_the_same_floor() -> None:
     assert tall.size[2] == pytest.approx(2.7)
     assert tall.center[2] - tall.size[2] / 2 == pytest.approx(0.0)
     assert np.allclose(tall.center[:2], BOX.center[:2]) and tall.yaw == BOX.yaw
-    cut = height_candidates(BOX, *_at_elevation(1.9), 2.0, (0.2, 0.4))
+    cut = height_candidates(BOX, *_wall(1.9), 2.0, (0.2, 0.4))
     assert [round(float(b.size[2]), 3) for b in cut] == [2.1, 2.3, 2.5]
-    assert height_candidates(BOX, *_at_elevation(1.0), 2.0, (0.2, 0.4)) == [BOX]
-    assert height_candidates(BOX, *_at_elevation(1.9), 2.0, ()) == [BOX]
-    assert height_candidates(BOX, _at_elevation(1.9)[0], None, 2.0, (0.2,)) == [BOX]
+    assert height_candidates(BOX, *_wall(1.0), 2.0, (0.2, 0.4)) == [BOX]
+    assert height_candidates(BOX, *_wall(1.9), 2.0, ()) == [BOX]
+    assert height_candidates(BOX, _wall(1.9)[0], None, 2.0, (0.2,)) == [BOX]
 
 
 def test_ground_points_lie_below_the_floor_under_the_footprint() -> None:

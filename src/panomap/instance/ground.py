@@ -5,18 +5,19 @@ across the footprint, are free space for the fit (a hinge, as for the sensor ray
 the prior can sink a shape it does not know into the ground and leave its underside, a quarter
 of a car's surface and never seen, a decimetre off (BENCHMARKS.md).
 
-Taller vehicles than the sensor sees need height hypotheses, for boxes cut off at the top beam.
+A vehicle can be taller than the sensor sees. A box fitted to a car's points ends at its
+highest point. The HDL-64E's highest beam points 2 degrees up, so from 1.73 m and 5 m away
+nothing above ~1.9 m is hit: a 2.7 m truck's box comes out 2.1 m tall, and its centre, where the
+prior's unit cube is centred (shapes are centred on their bounding box in training), sits 0.3 m
+too low. The completion then stands a low shape on the ground or floats a tall one, and the
+cargo box's unseen top is wrong by decimetres.
 
-A box fitted to a car's points ends at its highest point. The HDL-64E's highest beam points 2
-degrees up, so from 1.73 m and 5 m away nothing above ~1.9 m is hit: a 2.7 m truck's box comes
-out 2.1 m tall, and its centre, where the prior's unit cube is centred (shapes are centred on
-their bounding box in training), sits 0.3 m too low. The completion then stands a low shape on
-the ground or floats a tall one, and the cargo box's unseen top is wrong by decimetres.
-
-The points say when this can happen: some of them lie on the sensor's top beam, so the surface
-may go on above it. Such a box becomes several boxes, each standing on the same floor and taller
-by one of ``extra_m``, and the fit keeps the one whose shape explains the points best, the same
-way it chooses between the two headings. The choice uses only the observations and the prior.
+The points say when this can happen: the highest of them lie on the sensor's top beam, and on a
+vertical wall, so the surface goes on above it. (Where the highest hits curve into a roof, as on
+a van, the top was all but seen: trying taller boxes there made vans worse, BENCHMARKS.md.) Such
+a box becomes several boxes, each standing on the same floor and taller by one of ``extra_m``,
+and the fit keeps the one whose shape explains the points best, the same way it chooses between
+the two headings. The choice uses only the observations and the prior.
 """
 
 from __future__ import annotations
@@ -26,14 +27,37 @@ import numpy as np
 from panomap.instance.box import CarBox
 
 TOP_BEAM_TOLERANCE_DEG = 0.25  # beam spacing near the HDL-64E's top is ~0.4 deg
+TOP_BAND_M = 0.1  # the highest hits: this far below the highest one
+# A wall within 3 degrees of vertical. Measured medians of |n_z| over the top band: box trucks
+# 0.02-0.04; vans, whose sides lean in towards the roof, 0.07-0.20 (BENCHMARKS.md).
+WALL_MAX_NZ = 0.05
+NORMAL_NEIGHBOURS = 30
+
+
+def _median_abs_nz(pts: np.ndarray, which: np.ndarray) -> float:
+    """Median |z| of the PCA normals of the points ``which``, from their nearest neighbours."""
+    from scipy.spatial import cKDTree
+
+    k = min(NORMAL_NEIGHBOURS, len(pts))
+    _, idx = cKDTree(pts).query(pts[which], k=k)
+    nb = pts[np.asarray(idx).reshape(len(idx), k)]
+    nb = nb - nb.mean(axis=1, keepdims=True)
+    _, vecs = np.linalg.eigh(np.einsum("mki,mkj->mij", nb, nb))
+    return float(np.median(np.abs(vecs[:, 2, 0])))  # smallest eigenvalue's vector, its z
 
 
 def top_is_censored(pts: np.ndarray, origins: np.ndarray, top_elevation_deg: float) -> bool:
-    """Whether some points were hit by the sensor's highest beam (the car may go on above)."""
-    rel = np.asarray(pts, dtype=np.float64) - np.asarray(origins, dtype=np.float64)
+    """Whether the car's highest points were hit by the sensor's highest beam, on a vertical
+    wall: the car goes on above what was seen."""
+    pts = np.asarray(pts, dtype=np.float64)
+    if len(pts) < 3:
+        return False
+    rel = pts - np.asarray(origins, dtype=np.float64)
     elevation = np.degrees(np.arctan2(rel[:, 2], np.linalg.norm(rel[:, :2], axis=1)))
-    return bool(len(elevation)) and float(elevation.max()) >= (top_elevation_deg
-                                                                - TOP_BEAM_TOLERANCE_DEG)
+    top = pts[:, 2] >= pts[:, 2].max() - TOP_BAND_M
+    if elevation[top].max() < top_elevation_deg - TOP_BEAM_TOLERANCE_DEG:
+        return False
+    return _median_abs_nz(pts, top) < WALL_MAX_NZ
 
 
 def ground_points(box: CarBox, depth_m: float, margin_m: float = 0.2,
