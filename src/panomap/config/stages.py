@@ -84,8 +84,8 @@ class InstanceConfig(Section):
         0.03, ge=0.0, description="Points this far below the box's floor (the ground) are free "
         "space for the fit: cars stand on the ground. None = off.")
     sensor_top_elevation_deg: float = Field(
-        2.0, description="The sensor's highest beam (the HDL-64E's): a car hit by it may be "
-        "taller than its points show.")
+        2.0, description="The sensor's highest beam (the HDL-64E's): a car whose highest hits "
+        "come from it, on a vertical wall, may be taller than its points show.")
     censored_height_extra_m: tuple[float, ...] = Field(
         (0.2, 0.4, 0.6, 0.8), description="Such a car's box is also fitted this much taller "
         "(standing on the same floor); the best-explaining height wins. () = off.")

@@ -86,7 +86,7 @@ class FitSettings:
     adapt_steps: int = _default("adapt_steps")
     adapt_learning_rate: float = _default("adapt_learning_rate")
     adapt_anchor_weight: float = _default("adapt_anchor_weight")
-    # A box cut off at the sensor's top beam is also fitted taller by these (height.py).
+    # A box cut off at the sensor's top beam is also fitted taller by these (ground.py).
     top_elevation_deg: float = _default("top_elevation_deg")
     height_extra_m: tuple[float, ...] = _default("height_extra_m")
     ground_depth_m: float | None = _default("ground_depth_m")  # free space below the floor
