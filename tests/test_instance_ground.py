@@ -19,6 +19,12 @@ from panomap.instance.views import ViewSettings, drive_by, place
 from panomap.mesh.sample import sample_mesh_points
 from panomap.sim.cars import HELDOUT_SEED_BASE, make_car, make_primitive_car
 
+
+@pytest.fixture(scope="module")
+def prior() -> CarPrior:
+    return CarPrior.load(resolve_prior("priors/car.safetensors"))
+
+
 BOX = CarBox(np.array([3.0, -2.0, 1.05]), np.array([6.0, 2.1, 2.1]), 0.7)  # floor at z = 0
 
 
@@ -62,9 +68,8 @@ def test_ground_points_lie_below_the_floor_under_the_footprint() -> None:
     assert len(g) >= 30 * 11
 
 
-def test_a_truck_taller_than_the_top_beam_is_completed_closer_with_taller_boxes() -> None:
+def test_a_truck_taller_than_the_top_beam_is_completed_closer_with_taller_boxes(prior) -> None:
     torch.set_num_threads(1)
-    prior = CarPrior.load(resolve_prior("priors/car.safetensors"))
     car = make_car(HELDOUT_SEED_BASE + 11, "truck")  # 2.4-2.95 m: above the top beam at 5 m
     yaw, xy = 0.3, (10.0, -4.0)
     view = drive_by(car.mesh, ViewSettings(seed=0), yaw=yaw, xy=xy)
@@ -83,9 +88,8 @@ def test_a_truck_taller_than_the_top_beam_is_completed_closer_with_taller_boxes(
     assert error[cfg.height_extra_m] < error[()] - 0.02  # metres
 
 
-def test_free_space_below_the_ground_lifts_a_sunk_completion() -> None:
+def test_free_space_below_the_ground_lifts_a_sunk_completion(prior) -> None:
     torch.set_num_threads(1)
-    prior = CarPrior.load(resolve_prior("priors/car.safetensors"))
     car = make_primitive_car(HELDOUT_SEED_BASE + 500_000)  # boxes and cylinders: not its family
     yaw = float(np.random.default_rng(0).uniform(-np.pi, np.pi))
     view = drive_by(car.mesh, ViewSettings(seed=0), yaw=yaw, xy=(10.0, -4.0))

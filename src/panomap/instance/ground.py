@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from panomap.instance.box import CarBox
+from panomap.scene.stream import estimate_normals
 
 TOP_BEAM_TOLERANCE_DEG = 0.25  # beam spacing near the HDL-64E's top is ~0.4 deg
 TOP_BAND_M = 0.1  # the highest hits: this far below the highest one
@@ -32,18 +33,7 @@ TOP_BAND_M = 0.1  # the highest hits: this far below the highest one
 # 0.02-0.04; vans, whose sides lean in towards the roof, 0.07-0.20 (BENCHMARKS.md).
 WALL_MAX_NZ = 0.05
 NORMAL_NEIGHBOURS = 30
-
-
-def _median_abs_nz(pts: np.ndarray, which: np.ndarray) -> float:
-    """Median |z| of the PCA normals of the points ``which``, from their nearest neighbours."""
-    from scipy.spatial import cKDTree
-
-    k = min(NORMAL_NEIGHBOURS, len(pts))
-    _, idx = cKDTree(pts).query(pts[which], k=k)
-    nb = pts[np.asarray(idx).reshape(len(idx), k)]
-    nb = nb - nb.mean(axis=1, keepdims=True)
-    _, vecs = np.linalg.eigh(np.einsum("mki,mkj->mij", nb, nb))
-    return float(np.median(np.abs(vecs[:, 2, 0])))  # smallest eigenvalue's vector, its z
+NORMAL_RADIUS_M = 0.5  # wide enough that the 30 nearest neighbours decide, as on dense car hits
 
 
 def top_is_censored(pts: np.ndarray, origins: np.ndarray, top_elevation_deg: float) -> bool:
@@ -57,7 +47,9 @@ def top_is_censored(pts: np.ndarray, origins: np.ndarray, top_elevation_deg: flo
     top = pts[:, 2] >= pts[:, 2].max() - TOP_BAND_M
     if elevation[top].max() < top_elevation_deg - TOP_BEAM_TOLERANCE_DEG:
         return False
-    return _median_abs_nz(pts, top) < WALL_MAX_NZ
+    # Only |n_z| matters, so the helper's orientation towards the origin is irrelevant here.
+    normals = estimate_normals(pts, NORMAL_NEIGHBOURS, NORMAL_RADIUS_M)
+    return float(np.median(np.abs(normals[top, 2]))) < WALL_MAX_NZ
 
 
 def ground_points(box: CarBox, depth_m: float, margin_m: float = 0.2,
