@@ -181,6 +181,24 @@ def cmd_robustness(args) -> None:
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
 
 
+def cmd_censoring(args) -> None:
+    """Per car, seen as ``eval`` sees it: its height, its box's, the median |n_z| of its
+    highest hits and whether the fit treats its top as cut off."""
+    from panomap.instance.ground import top_band_abs_nz, top_is_censored
+
+    for t in args.types:
+        for i in range(args.cars):
+            car = eval_car(t, i)
+            yaw = float(np.random.default_rng(i).uniform(-np.pi, np.pi))
+            view = drive_by(car.mesh, ViewSettings(seed=i), yaw=yaw, xy=(10.0, -4.0))
+            box = fit_box(view.points, view.origins, ground_z=0.0)
+            print(json.dumps({"type": t, "seed": car.seed, "height_m": round(car.size_m[2], 3),
+                              "box_height_m": round(float(box.size[2]), 3),
+                              "top_abs_nz": round(top_band_abs_nz(view.points), 4),
+                              "cut_off": top_is_censored(view.points, view.origins,
+                                                         FitSettings.top_elevation_deg)}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -202,6 +220,9 @@ def main() -> None:
     e = sub.add_parser("eval")
     e.add_argument("--types", nargs="+", default=list(CAR_TYPES),
                    choices=[*CAR_TYPES, "primitive"])
+    k = sub.add_parser("censoring", help="Which cars' tops the fit treats as cut off.")
+    k.add_argument("--types", nargs="+", default=[*CAR_TYPES, "primitive"])
+    k.add_argument("--cars", type=int, default=6)
     r = sub.add_parser("robustness")
     r.add_argument("--types", nargs="+", default=list(CAR_TYPES), choices=CAR_TYPES)
     r.add_argument("--yaw-deg", nargs="*", type=float, default=[5.0, 10.0])
@@ -230,7 +251,7 @@ def main() -> None:
         p.add_argument("--json", type=Path)
     args = ap.parse_args()
     torch.set_num_threads(1)
-    {"cache": cmd_cache, "train": cmd_train, "eval": cmd_eval,
+    {"cache": cmd_cache, "train": cmd_train, "eval": cmd_eval, "censoring": cmd_censoring,
      "robustness": cmd_robustness}[args.cmd](args)
 
 

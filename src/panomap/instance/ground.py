@@ -30,10 +30,22 @@ from panomap.scene.stream import estimate_normals
 TOP_BEAM_TOLERANCE_DEG = 0.25  # beam spacing near the HDL-64E's top is ~0.4 deg
 TOP_BAND_M = 0.1  # the highest hits: this far below the highest one
 # A wall within 3 degrees of vertical. Measured medians of |n_z| over the top band: box trucks
-# 0.02-0.04; vans, whose sides lean in towards the roof, 0.07-0.20 (BENCHMARKS.md).
+# 0.02-0.04; vans, whose sides lean in towards the roof, 0.065-0.20 (BENCHMARKS.md).
 WALL_MAX_NZ = 0.05
 NORMAL_NEIGHBOURS = 30
 NORMAL_RADIUS_M = 0.5  # wide enough that the 30 nearest neighbours decide, as on dense car hits
+
+
+def _top_band(pts: np.ndarray) -> np.ndarray:
+    return pts[:, 2] >= pts[:, 2].max() - TOP_BAND_M
+
+
+def top_band_abs_nz(pts: np.ndarray) -> float:
+    """Median |n_z| of the normals of the highest hits: ~0 on a vertical wall."""
+    pts = np.asarray(pts, dtype=np.float64)
+    # Only |n_z| matters, so the helper's orientation towards the origin is irrelevant here.
+    normals = estimate_normals(pts, NORMAL_NEIGHBOURS, NORMAL_RADIUS_M)
+    return float(np.median(np.abs(normals[_top_band(pts), 2])))
 
 
 def top_is_censored(pts: np.ndarray, origins: np.ndarray, top_elevation_deg: float) -> bool:
@@ -44,12 +56,9 @@ def top_is_censored(pts: np.ndarray, origins: np.ndarray, top_elevation_deg: flo
         return False
     rel = pts - np.asarray(origins, dtype=np.float64)
     elevation = np.degrees(np.arctan2(rel[:, 2], np.linalg.norm(rel[:, :2], axis=1)))
-    top = pts[:, 2] >= pts[:, 2].max() - TOP_BAND_M
-    if elevation[top].max() < top_elevation_deg - TOP_BEAM_TOLERANCE_DEG:
+    if elevation[_top_band(pts)].max() < top_elevation_deg - TOP_BEAM_TOLERANCE_DEG:
         return False
-    # Only |n_z| matters, so the helper's orientation towards the origin is irrelevant here.
-    normals = estimate_normals(pts, NORMAL_NEIGHBOURS, NORMAL_RADIUS_M)
-    return float(np.median(np.abs(normals[top, 2]))) < WALL_MAX_NZ
+    return top_band_abs_nz(pts) < WALL_MAX_NZ
 
 
 def ground_points(box: CarBox, depth_m: float, margin_m: float = 0.2,
