@@ -99,6 +99,7 @@ def complete(prior, car, view_cfg: ViewSettings, fit_cfg: FitSettings, box_error
             "cd_l1_m": None if score is None else score["chamfer_l1_m"],
             "f_0.1": None if score is None else score["f_0.1"],
             "residual_m": None if result is None else result.residual_m,
+            "box_height_m": None if result is None else round(float(result.box.size[2]), 3),
             "fit_cpu_s": round(fit_cpu_s, 2)}
 
 
@@ -108,13 +109,18 @@ def _placement(yaw: float) -> np.ndarray:
 
 
 def _fit_cfg(args) -> FitSettings:
-    return FitSettings(iterations=args.iterations, max_points=args.max_points,
-                       grid_resolution=48, refine_pose=not args.no_pose,
+    shipped = FitSettings()  # the config's defaults: the fit ``panomap instances`` runs
+    iterations, max_points, grid = ((shipped.iterations, shipped.max_points,
+                                     shipped.grid_resolution) if args.shipped_fit
+                                    else (args.iterations, args.max_points, 48))
+    return FitSettings(iterations=iterations, max_points=max_points,
+                       grid_resolution=grid, refine_pose=not args.no_pose,
                        mirror=not args.no_mirror, pose_learning_rate=args.pose_lr,
                        observed_union_m=args.union_m, adapt_steps=args.adapt_steps,
                        adapt_learning_rate=args.adapt_lr, adapt_anchor_weight=args.anchor_weight,
                        height_extra_m=() if args.no_height else FitSettings.height_extra_m,
-                       ground_depth_m=None if args.no_ground else FitSettings.ground_depth_m)
+                       ground_depth_m=None if args.no_ground else FitSettings.ground_depth_m,
+                       select_by=args.select_by)
 
 
 def _mean(rows: list[dict]) -> dict:
@@ -136,6 +142,8 @@ def cmd_eval(args) -> None:
     out = {"prior": str(args.prior), "pose": not args.no_pose, "mirror": not args.no_mirror,
            "height": not args.no_height, "ground": not args.no_ground,
            "adapt_steps": args.adapt_steps, "union_m": args.union_m,
+           "fit": {k: getattr(_fit_cfg(args), k)
+                   for k in ("iterations", "max_points", "grid_resolution", "select_by")},
            "by_type": by_type,
            "mean": _mean(rows), "cars": rows}
     print(json.dumps({"by_type": by_type, "mean": out["mean"]}, indent=1))
@@ -234,12 +242,18 @@ def main() -> None:
         p.add_argument("--cars", type=int, default=3)
         p.add_argument("--iterations", type=int, default=60)
         p.add_argument("--max-points", type=int, default=1000)
+        p.add_argument("--shipped-fit", action="store_true",
+                       help="Adam steps, points and grid as the config ships them (what "
+                       "`panomap instances` runs) instead of the lighter 60 / 1000 / 48.")
         p.add_argument("--no-pose", action="store_true", help="Fit z only (the old fit).")
         p.add_argument("--no-mirror", action="store_true", help="No mirrored points.")
         p.add_argument("--no-height", action="store_true",
                        help="No taller boxes for cars cut off at the top beam.")
         p.add_argument("--no-ground", action="store_true",
                        help="No free space below the ground.")
+        p.add_argument("--select-by", choices=("residual", "loss"),
+                       default=FitSettings.select_by,
+                       help="What picks the heading ('loss': the fit before 2026-12-20).")
         p.add_argument("--pose-lr", type=float, default=FitSettings.pose_learning_rate)
         p.add_argument("--adapt-steps", type=int, default=0,
                        help="Fine-tune the decoder on each car (0: off).")

@@ -61,7 +61,7 @@ def test_free_space_points_lie_between_sensor_and_hit() -> None:
 
 
 def test_pose_correction_maps_unit_points_like_the_corrected_box() -> None:
-    from panomap.instance.fit import PoseCorrection, _canonical
+    from panomap.instance.pose import PoseCorrection, canonical
 
     box = CarBox(np.array([3.0, -2.0, 0.8]), np.array([4.5, 1.8, 1.5]), 0.7)
     corr = PoseCorrection(0.1, (0.02, -0.03, 0.01), np.log(1.08))
@@ -71,7 +71,7 @@ def test_pose_correction_maps_unit_points_like_the_corrected_box() -> None:
     u += np.asarray(corr.shift)
     assert np.allclose(corr.apply(box).from_unit(q), box.from_unit(u))
     pose = torch.tensor([corr.yaw, *corr.shift, corr.log_scale], dtype=torch.float64)
-    back = _canonical(torch.as_tensor(u), pose).numpy()
+    back = canonical(torch.as_tensor(u), pose).numpy()
     assert np.allclose(back, q)
 
 
@@ -106,3 +106,27 @@ def test_residual_is_the_mean_distance_to_the_surface() -> None:
     cube = trimesh.creation.box((2.0, 2.0, 2.0))
     pts = np.array([[0.0, 0.0, 1.1], [0.0, 0.0, 0.7], [1.0, 0.0, 0.0]])
     assert surface_residual_m(cube, pts) == pytest.approx((0.1 + 0.3 + 0.0) / 3, abs=1e-5)
+
+
+def test_the_residual_picks_the_heading_where_the_loss_picks_the_wrong_end(prior) -> None:
+    from dataclasses import replace
+
+    from panomap.instance.extract import fit_box
+    from panomap.instance.views import ViewSettings, drive_by, place
+    from panomap.sim.cars import make_primitive_car
+
+    torch.set_num_threads(1)
+    # Boxes and cylinders, a family the prior never saw: its front and back fit about as well.
+    car = make_primitive_car(HELDOUT_SEED_BASE + 21)
+    yaw, xy = 21.3, (10.0, -4.0)
+    view = drive_by(car.mesh, ViewSettings(seed=0), yaw=yaw, xy=xy)
+    box = fit_box(view.points, view.origins, ground_z=0.0)
+    whole = sample_mesh_points(place(car.mesh, yaw, xy), 10000, seed=4)
+    cfg = FitSettings(iterations=40, max_points=800, grid_resolution=32, observed_union_m=0.0)
+    got = {sel: fit_car(prior, box, view.points, view.origins, replace(cfg, select_by=sel))
+           for sel in ("loss", "residual")}
+    assert got["loss"].flipped != got["residual"].flipped
+    assert got["residual"].residual_m < got["loss"].residual_m
+    cd = {sel: reconstruction_metrics(sample_mesh_points(r.mesh, 10000), whole, 0.1)
+          ["chamfer_l1_m"] for sel, r in got.items()}
+    assert cd["residual"] < cd["loss"] - 0.02  # metres: the hidden side comes out right

@@ -94,7 +94,10 @@ def test_free_space_below_the_ground_lifts_a_sunk_completion(prior) -> None:
     yaw = float(np.random.default_rng(0).uniform(-np.pi, np.pi))
     view = drive_by(car.mesh, ViewSettings(seed=0), yaw=yaw, xy=(10.0, -4.0))
     box = fit_box(view.points, view.origins, ground_z=0.0)
-    cfg = FitSettings(iterations=60, max_points=1000, grid_resolution=48, observed_union_m=0.0)
+    # The loss picks the heading here, as when this test was written: by the residual, a fit
+    # that sinks only 3 cm wins, and this test is about the ground term, not the heading.
+    cfg = FitSettings(iterations=60, max_points=1000, grid_resolution=48, observed_union_m=0.0,
+                      select_by="loss")
     bottom = {}
     for depth in (None, 0.03):
         got = fit_car(prior, box, view.points, view.origins, replace(cfg, ground_depth_m=depth))

@@ -89,6 +89,10 @@ class InstanceConfig(Section):
     censored_height_extra_m: tuple[float, ...] = Field(
         (0.2, 0.4, 0.6, 0.8), description="Such a car's box is also fitted this much taller "
         "(standing on the same floor); the best-explaining height wins. () = off.")
+    fit_select_by: Literal["residual", "loss"] = Field(
+        "residual", description="Of the box's two headings, keep the fit whose surface lies "
+        "nearest the car's points (mean distance, m), or the one with the lower fit loss. The "
+        "extra heights are chosen by the loss either way (BENCHMARKS.md).")
     observed_union_m: float = Field(
         0.1, ge=0.0, description="The completion's faces this near the car's points (or their "
         "mirror images) give way to a mesh of those points, and faces the sensor saw through "

@@ -4,11 +4,14 @@ The car's points go into its box frame and the unit cube, where they are SDF = 0
 the paper, and optional (off by default: it did not measurably help, see BENCHMARKS.md), points
 on the sensor rays in front of each hit are free space and must have SDF >= 0 (a hinge).
 The fit starts from the training code that explains the points best, runs Adam on z with the
-decoder frozen, and is done for both headings of the box; the heading with the lower loss wins
-(the 180-degree ambiguity). A box cut off at the sensor's top beam is also tried taller, and the
-height is chosen the same way; points just below the ground are free space
-(:mod:`panomap.instance.ground`). The winner is meshed by marching cubes on the unit cube and
-mapped back to the world.
+decoder frozen, and is done for both headings of the box (the 180-degree ambiguity). The heading
+whose surface lies nearest the points, in metres (the residual below), wins: the fit's loss is in
+the corrected cube's units, with the mirrored points and the penalties in it, and it chose the
+wrong end of some cars (BENCHMARKS.md). A box cut off at the sensor's top beam is also tried
+taller. There the loss chooses the height: the extra height is where nothing was seen, so the
+residuals barely differ and the prior's term in the loss has to decide. Points just below the
+ground are free space (:mod:`panomap.instance.ground`). Each candidate is meshed by marching cubes
+on the unit cube and mapped back to the world.
 
 Detected boxes are wrong by a few degrees, decimetres and per cent, so the fit also refines a
 small pose correction of the box (yaw, a shift and an isotropic scale, :class:`PoseCorrection`)
@@ -31,6 +34,7 @@ from panomap.config import Config, InstanceConfig
 from panomap.instance.adapt import AdaptSettings, adapt_decoder
 from panomap.instance.box import CarBox
 from panomap.instance.ground import ground_points, height_candidates
+from panomap.instance.pose import PoseCorrection, canonical, pose_penalty
 from panomap.instance.prior import CarPrior, clamped_l1, latent_penalty
 from panomap.instance.union import union_mesh
 from panomap.mesh.unit_cube import mesh_unit_cube
@@ -49,7 +53,7 @@ CONFIG_FIELDS = {
     "dense_points": "observed_points", "adapt_steps": "adapt_steps",
     "adapt_learning_rate": "adapt_learning_rate", "adapt_anchor_weight": "adapt_anchor_weight",
     "top_elevation_deg": "sensor_top_elevation_deg", "height_extra_m": "censored_height_extra_m",
-    "ground_depth_m": "fit_ground_depth_m",
+    "ground_depth_m": "fit_ground_depth_m", "select_by": "fit_select_by",
 }
 _DEFAULTS = Config().instance
 
@@ -90,6 +94,8 @@ class FitSettings:
     top_elevation_deg: float = _default("top_elevation_deg")
     height_extra_m: tuple[float, ...] = _default("height_extra_m")
     ground_depth_m: float | None = _default("ground_depth_m")  # free space below the floor
+    # Which heading wins: the lower residual in metres, or the lower fit loss (heights: the loss).
+    select_by: str = _default("select_by")
 
     @classmethod
     def from_config(cls, cfg: InstanceConfig) -> FitSettings:
@@ -104,31 +110,6 @@ class FitResult:
     box: CarBox  # the box with the heading that won, pose correction applied
     flipped: bool
     residual_m: float = float("nan")  # mean distance of the observed points to ``mesh``
-
-
-@dataclass(frozen=True)
-class PoseCorrection:
-    """A correction of a box in its unit cube: unit point u = scale * R_z(yaw) q + shift, for q
-    in the prior's canonical cube."""
-
-    yaw: float = 0.0
-    shift: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    log_scale: float = 0.0
-
-    def apply(self, box: CarBox) -> CarBox:
-        """The corrected box: ``corrected.from_unit(q) == box.from_unit(scale R q + shift)``."""
-        centre = box.center + box.rotation() @ np.asarray(self.shift) / box.unit_scale
-        return CarBox(centre, box.size * float(np.exp(self.log_scale)), box.yaw + self.yaw)
-
-
-def _canonical(u: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
-    """Unit-cube points into the corrected canonical cube; pose = (yaw, sx, sy, sz, log_scale)."""
-    c, s = torch.cos(pose[0]), torch.sin(pose[0])
-    d = u - pose[1:4]
-    # q = R_z(yaw)^T (u - shift) / scale
-    x = c * d[:, 0] + s * d[:, 1]
-    y = -s * d[:, 0] + c * d[:, 1]
-    return torch.stack([x, y, d[:, 2]], dim=1) * torch.exp(-pose[4])
 
 
 def free_space_points(pts: np.ndarray, origins: np.ndarray, cfg: FitSettings,
@@ -168,13 +149,6 @@ def _best_training_code(prior: CarPrior, surf, free, cfg: FitSettings) -> torch.
     return prior.latents[int(torch.argmin(losses))].clone()
 
 
-def _pose_penalty(pose: torch.Tensor, unit_scale: float, cfg: FitSettings) -> torch.Tensor:
-    shift_sigma = cfg.shift_sigma_m * unit_scale
-    return cfg.pose_weight * ((pose[0] / cfg.yaw_sigma_rad) ** 2
-                              + (pose[1:4] ** 2).sum() / shift_sigma**2
-                              + (pose[4] / cfg.scale_sigma) ** 2)
-
-
 def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
                cfg: FitSettings, unit_scale: float = 0.2
                ) -> tuple[np.ndarray, float, PoseCorrection]:
@@ -193,15 +167,16 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
     mirror = torch.tensor([1.0, -1.0, 1.0], device=dev)
 
     def objective(z: torch.Tensor) -> torch.Tensor:
-        s_pts = _canonical(surf_t, pose) if cfg.refine_pose else surf_t
+        s_pts = canonical(surf_t, pose) if cfg.refine_pose else surf_t
         if cfg.mirror:  # mirrored in the corrected frame, so the pose finds the symmetry plane
             s_pts = torch.cat([s_pts, s_pts * mirror])
         f_pts = free_t
         if free_t is not None and cfg.refine_pose:
-            f_pts = _canonical(free_t, pose)
+            f_pts = canonical(free_t, pose)
         loss = _loss(prior, z, s_pts, f_pts, cfg).sum()
         if cfg.refine_pose:
-            loss = loss + _pose_penalty(pose, unit_scale, cfg)
+            loss = loss + pose_penalty(pose, unit_scale, cfg.pose_weight,
+                                       (cfg.yaw_sigma_rad, cfg.shift_sigma_m, cfg.scale_sigma))
         return loss
 
     try:
@@ -220,8 +195,7 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
     finally:
         for p, flag in zip(params, flags, strict=True):
             p.requires_grad_(flag)
-    v = pose.detach().cpu().numpy().astype(float)
-    correction = PoseCorrection(float(v[0]), (float(v[1]), float(v[2]), float(v[3])), float(v[4]))
+    correction = PoseCorrection.from_vector(pose.detach().cpu().numpy())
     return z.detach()[0].cpu().numpy(), final, correction
 
 
@@ -245,6 +219,27 @@ def latent_mesh(prior: CarPrior, z: np.ndarray, resolution: int = 64, decoder=No
     return mesh_unit_cube(lambda p: dec(zt.expand(len(p), -1), p.to(dev)).cpu(), resolution)
 
 
+def _fit_box(prior: CarPrior, b: CarBox, flipped: bool, pts: np.ndarray,
+             free_world: np.ndarray | None, cfg: FitSettings) -> FitResult | None:
+    """The latent and pose fit in one candidate box, meshed in the world with its residual."""
+    free = None
+    if free_world is not None:
+        free = b.to_unit(free_world)
+        free = free[np.all(np.abs(free) < 0.5, axis=1)]
+    if cfg.ground_depth_m is not None:
+        below = b.to_unit(ground_points(b, cfg.ground_depth_m))
+        free = below if free is None else np.concatenate([free, below])
+    z, loss, correction = fit_latent(prior, b.to_unit(pts), free, cfg, b.unit_scale)
+    corrected = correction.apply(b)
+    mesh = latent_mesh(prior, z, cfg.grid_resolution)
+    if mesh is None:
+        return None
+    mesh.vertices = corrected.from_unit(mesh.vertices)
+    # The residual judges the prior's own fit (the pipeline's threshold means that): the
+    # adapted surface and the union in fit_car explain the points by construction.
+    return FitResult(mesh, z, loss, corrected, flipped, surface_residual_m(mesh, pts))
+
+
 def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray | None,
             cfg: FitSettings) -> FitResult | None:
     """Complete one car from its world points (and their sensor origins); None if no surface."""
@@ -255,27 +250,23 @@ def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray |
     free_world = None
     if cfg.free_space and origins is not None:
         free_world = free_space_points(pts, np.asarray(origins, dtype=np.float64)[keep], cfg, rng)
-    best = None
     boxes = height_candidates(box, all_pts, origins, cfg.top_elevation_deg, cfg.height_extra_m)
-    for flipped, b in ((f, c.flipped() if f else c) for c in boxes for f in (False, True)):
-        free = None
-        if free_world is not None:
-            free = b.to_unit(free_world)
-            free = free[np.all(np.abs(free) < 0.5, axis=1)]
-        if cfg.ground_depth_m is not None:
-            below = b.to_unit(ground_points(b, cfg.ground_depth_m))
-            free = below if free is None else np.concatenate([free, below])
-        z, loss, correction = fit_latent(prior, b.to_unit(pts), free, cfg, b.unit_scale)
-        if best is None or loss < best[1]:
-            best = (z, loss, correction.apply(b), flipped)
-    z, loss, b, flipped = best
-    mesh = latent_mesh(prior, z, cfg.grid_resolution)
-    if mesh is None:
+    best = None
+    for tall in boxes:
+        fits = [f for f in (_fit_box(prior, b, flipped, pts, free_world, cfg)
+                            for flipped, b in ((False, tall), (True, tall.flipped())))
+                if f is not None]
+        if not fits:
+            continue
+        # The heading by the points (residual or loss); the height by the loss, whose prior
+        # term decides where the points cannot: the extra height is where nothing was seen.
+        fit = min(fits, key=lambda f: f.residual_m if cfg.select_by == "residual" else f.loss)
+        if best is None or fit.loss < best.loss:
+            best = fit
+    if best is None:
         return None
-    mesh.vertices = b.from_unit(mesh.vertices)
-    # The residual judges the prior's own fit (the threshold's meaning): the adapted surface
-    # and the union below explain the points by construction.
-    residual = surface_residual_m(mesh, pts)
+    mesh, z, loss, b, flipped, residual = (best.mesh, best.latent, best.loss, best.box,
+                                           best.flipped, best.residual_m)
     if cfg.adapt_steps > 0 or cfg.observed_union_m > 0:
         dense = rng.choice(len(all_pts), size=min(len(all_pts), cfg.dense_points), replace=False)
         dense_pts = all_pts[dense]
