@@ -134,7 +134,7 @@ def cmd_eval(args) -> None:
     prior = CarPrior.load(args.prior)
     rows = []
     for t in args.types:
-        for i in range(args.cars):
+        for i in range(args.first_car, args.first_car + args.cars):
             rows.append(complete(prior, eval_car(t, i), ViewSettings(seed=i), _fit_cfg(args),
                                  seed=i))
             print(json.dumps(rows[-1]), flush=True)
@@ -228,6 +228,7 @@ def main() -> None:
     e = sub.add_parser("eval")
     e.add_argument("--types", nargs="+", default=list(CAR_TYPES),
                    choices=[*CAR_TYPES, "primitive"])
+    e.add_argument("--first-car", type=int, default=0, help="Index of the first car per type.")
     k = sub.add_parser("censoring", help="Which cars' tops the fit treats as cut off.")
     k.add_argument("--types", nargs="+", default=[*CAR_TYPES, "primitive"])
     k.add_argument("--cars", type=int, default=6)

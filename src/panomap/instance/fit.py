@@ -7,11 +7,11 @@ The fit starts from the training code that explains the points best, runs Adam o
 decoder frozen, and is done for both headings of the box (the 180-degree ambiguity). The heading
 whose surface lies nearest the points, in metres (the residual below), wins: the fit's loss is in
 the corrected cube's units, with the mirrored points and the penalties in it, and it chose the
-wrong end of some cars (BENCHMARKS.md). A box cut off at the sensor's top beam is also tried
-taller. There the loss chooses the height: the extra height is where nothing was seen, so the
-residuals barely differ and the prior's term in the loss has to decide. Points just below the
-ground are free space (:mod:`panomap.instance.ground`). Each candidate is meshed by marching cubes
-on the unit cube and mapped back to the world.
+worse heading for 5 of 6 held-out sedans (BENCHMARKS.md). A box cut off at the sensor's top
+beam is also tried taller. There the loss chooses the height: the extra height is where nothing
+was seen, so the residuals barely differ and the prior's term in the loss has to decide. Points
+just below the ground are free space (:mod:`panomap.instance.ground`). Each candidate is meshed
+by marching cubes on the unit cube and mapped back to the world.
 
 Detected boxes are wrong by a few degrees, decimetres and per cent, so the fit also refines a
 small pose correction of the box (yaw, a shift and an isotropic scale, :class:`PoseCorrection`)
@@ -26,6 +26,7 @@ the scene's own geometry above a stated threshold instead of pasting a car that 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import torch
@@ -95,7 +96,7 @@ class FitSettings:
     height_extra_m: tuple[float, ...] = _default("height_extra_m")
     ground_depth_m: float | None = _default("ground_depth_m")  # free space below the floor
     # Which heading wins: the lower residual in metres, or the lower fit loss (heights: the loss).
-    select_by: str = _default("select_by")
+    select_by: Literal["residual", "loss"] = _default("select_by")
 
     @classmethod
     def from_config(cls, cfg: InstanceConfig) -> FitSettings:
