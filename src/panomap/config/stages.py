@@ -88,7 +88,7 @@ class InstanceConfig(Section):
         "come from it, on a vertical wall, may be taller than its points show.")
     censored_height_extra_m: tuple[float, ...] = Field(
         (0.2, 0.4, 0.6, 0.8), description="Such a car's box is also fitted this much taller "
-        "(standing on the same floor); the best-explaining height wins. () = off.")
+        "(standing on the same floor); the height with the lowest fit loss wins. () = off.")
     fit_select_by: Literal["residual", "loss"] = Field(
         "residual", description="Of the box's two headings, keep the fit whose surface lies "
         "nearest the car's points (mean distance, m), or the one with the lower fit loss. The "

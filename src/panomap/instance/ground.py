@@ -16,8 +16,9 @@ The points say when this can happen: the highest of them lie on the sensor's top
 vertical wall, so the surface goes on above it. (Where the highest hits curve into a roof, as on
 a van, the top was all but seen: trying taller boxes there made vans worse, BENCHMARKS.md.) Such
 a box becomes several boxes, each standing on the same floor and taller by one of ``extra_m``,
-and the fit keeps the one whose shape explains the points best, the same way it chooses between
-the two headings. The choice uses only the observations and the prior.
+and the fit keeps the one with the lowest fit loss. (The points cannot choose: the extra height
+is where nothing was seen, so it is the prior's term in the loss that decides.) The choice uses
+only the observations and the prior.
 """
 
 from __future__ import annotations
