@@ -32,7 +32,7 @@ from panomap.instance.evaluate import EvalSettings, score_completion
 from panomap.instance.extract import fit_box
 from panomap.instance.fit import FitSettings, fit_car
 from panomap.instance.prior import CarPrior
-from panomap.instance.views import ViewSettings, drive_by, perturb_box
+from panomap.instance.views import ViewSettings, drive_by, perturb_box, place
 from panomap.sim.cars import CAR_TYPES, HELDOUT_SEED_BASE, make_car, make_primitive_car
 
 EVAL_SEED_BASE = HELDOUT_SEED_BASE + 500_000
@@ -80,12 +80,20 @@ def cmd_train(args) -> None:
                       "cpu_s": round(time.process_time() - t0, 1)}))
 
 
+XY = (10.0, -4.0)  # where every benchmark car stands: 5 m beside the drive-by's track
+
+
+def seen(car, view_cfg: ViewSettings, seed: int):
+    """The car placed at a yaw drawn from ``seed`` and seen by the drive-by: (view, yaw)."""
+    yaw = float(np.random.default_rng(seed).uniform(-np.pi, np.pi))
+    return drive_by(car.mesh, view_cfg, yaw=yaw, xy=XY), yaw
+
+
 def complete(prior, car, view_cfg: ViewSettings, fit_cfg: FitSettings, box_error=None,
              seed: int = 0) -> dict:
     """One car seen, boxed (from its points, or its true box with ``box_error``), completed and
     scored; with the fit's residual."""
-    yaw = float(np.random.default_rng(seed).uniform(-np.pi, np.pi))
-    view = drive_by(car.mesh, view_cfg, yaw=yaw, xy=(10.0, -4.0))
+    view, yaw = seen(car, view_cfg, seed)
     if box_error is None:
         box = fit_box(view.points, view.origins, ground_z=0.0)
     else:
@@ -93,19 +101,14 @@ def complete(prior, car, view_cfg: ViewSettings, fit_cfg: FitSettings, box_error
     t0 = time.process_time()
     result = fit_car(prior, box, view.points, view.origins, fit_cfg)
     fit_cpu_s = time.process_time() - t0
-    truth = car.mesh.copy().apply_transform(_placement(yaw))
-    score = score_completion(None if result is None else result.mesh, truth, EvalSettings())
+    score = score_completion(None if result is None else result.mesh, place(car.mesh, yaw, XY),
+                             EvalSettings())
     return {"type": car.car_type, "seed": car.seed, "points": len(view.points),
             "cd_l1_m": None if score is None else score["chamfer_l1_m"],
             "f_0.1": None if score is None else score["f_0.1"],
             "residual_m": None if result is None else result.residual_m,
             "box_height_m": None if result is None else round(float(result.box.size[2]), 3),
             "fit_cpu_s": round(fit_cpu_s, 2)}
-
-
-def _placement(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0, 10.0], [s, c, 0, -4.0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
 
 def _fit_cfg(args) -> FitSettings:
@@ -132,17 +135,17 @@ def _mean(rows: list[dict]) -> dict:
 
 def cmd_eval(args) -> None:
     prior = CarPrior.load(args.prior)
+    fit_cfg = _fit_cfg(args)
     rows = []
     for t in args.types:
         for i in range(args.first_car, args.first_car + args.cars):
-            rows.append(complete(prior, eval_car(t, i), ViewSettings(seed=i), _fit_cfg(args),
-                                 seed=i))
+            rows.append(complete(prior, eval_car(t, i), ViewSettings(seed=i), fit_cfg, seed=i))
             print(json.dumps(rows[-1]), flush=True)
     by_type = {t: _mean([r for r in rows if r["type"] == t]) for t in args.types}
     out = {"prior": str(args.prior), "pose": not args.no_pose, "mirror": not args.no_mirror,
            "height": not args.no_height, "ground": not args.no_ground,
            "adapt_steps": args.adapt_steps, "union_m": args.union_m,
-           "fit": {k: getattr(_fit_cfg(args), k)
+           "fit": {k: getattr(fit_cfg, k)
                    for k in ("iterations", "max_points", "grid_resolution", "select_by")},
            "by_type": by_type,
            "mean": _mean(rows), "cars": rows}
@@ -163,13 +166,14 @@ def _errors(args) -> dict[str, list[tuple[float, float, float]]]:
 def cmd_robustness(args) -> None:
     prior = CarPrior.load(args.prior)
     cars = [eval_car(args.types[i % len(args.types)], 100 + i) for i in range(args.cars)]
+    fit_cfg = _fit_cfg(args)
 
     def run(err, track: float = 16.0) -> dict:
         rows = []
         for i, c in enumerate(cars):
             e = (err[0] * (-1) ** i, err[1], err[2])
             view = ViewSettings(seed=i, track_m=track, num_scans=5 if track else 1)
-            rows.append(complete(prior, c, view, _fit_cfg(args), e, seed=i))
+            rows.append(complete(prior, c, view, fit_cfg, e, seed=i))
         return _mean(rows)
 
     curves = {"none": [{"level": 0.0, **run((0.0, 0.0, 0.0))}]}
@@ -197,8 +201,7 @@ def cmd_censoring(args) -> None:
     for t in args.types:
         for i in range(args.cars):
             car = eval_car(t, i)
-            yaw = float(np.random.default_rng(i).uniform(-np.pi, np.pi))
-            view = drive_by(car.mesh, ViewSettings(seed=i), yaw=yaw, xy=(10.0, -4.0))
+            view, _ = seen(car, ViewSettings(seed=i), i)
             box = fit_box(view.points, view.origins, ground_z=0.0)
             print(json.dumps({"type": t, "seed": car.seed, "height_m": round(car.size_m[2], 3),
                               "box_height_m": round(float(box.size[2]), 3),
