@@ -26,7 +26,7 @@ the scene's own geometry above a stated threshold instead of pasting a car that 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -267,8 +267,7 @@ def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray |
             best = fit
     if best is None:
         return None
-    mesh, z, loss, b, flipped, residual = (best.mesh, best.latent, best.loss, best.box,
-                                           best.flipped, best.residual_m)
+    mesh, z, b = best.mesh, best.latent, best.box
     if cfg.adapt_steps > 0 or cfg.observed_union_m > 0:
         dense = rng.choice(len(all_pts), size=min(len(all_pts), cfg.dense_points), replace=False)
         dense_pts = all_pts[dense]
@@ -284,4 +283,4 @@ def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray |
     if cfg.observed_union_m > 0 and origins is not None:
         mesh = union_mesh(mesh, dense_pts, np.asarray(origins, np.float64)[dense], b,
                           cfg.observed_union_m)
-    return FitResult(mesh, z, loss, b, flipped, residual)
+    return replace(best, mesh=mesh)
