@@ -17,7 +17,7 @@ def test_same_name_folder_is_moved_whole(tmp_path):
     target = tmp_path / "bag"
 
     def write(tmp):
-        assert tmp.name == "bag" and tmp.parent.name == ".bag.tmp"  # the writer sees its name
+        assert tmp.name == "bag" and tmp.parent.name.startswith(".bag.")  # the writer sees its name
         tmp.mkdir()
         (tmp / "bag.db3").write_bytes(b"x" * 10)
 
@@ -79,10 +79,10 @@ ALLOWED = {  # (file under src/panomap, innermost function, the write): why it i
     ("sim/gt_points.py", "_save_npy", "np.save"),
     # into an in-memory buffer; the PNG file itself goes through atomic_write
     ("viz/render.py", "save_png", "savefig"),
-    # scratch body files next to the target, assembled into the final file by assemble_ply
-    # (atomic) and then deleted; a kill leaves only *.body / *.v / *.f, which no reader opens
-    ("sim/gt_points.py", "write_ply", "open(..., 'wb')"),
-    ("sim/ground_truth.py", "write_mesh_ply", "open(..., 'wb')"),
+    # scratch body files (assembled into the final file by the atomic assemble_ply, then
+    # deleted): created with O_EXCL | O_NOFOLLOW after unlinking any leftover, so a planted link
+    # is replaced, never followed (test_security_tmp_links)
+    ("io/atomic.py", "open_new", "os.open(..., O_CREAT/O_WRONLY)"),
     # the run lock: a file held open under flock whose content (a PID) is rewritten in place;
     # it is state of a live process, not an output, and a reader tolerates it empty
     ("runlock.py", "run_lock", "os.open(..., O_CREAT/O_WRONLY)"),

@@ -13,6 +13,7 @@ import importlib
 from pathlib import Path
 
 from panomap.errors import DataError
+from panomap.run.folder import RunFolder
 
 # The globals torch.save'd numpy arrays and scalars need, and nothing that can run a command.
 _NUMPY_GLOBALS = {
@@ -69,6 +70,7 @@ def _convert_run(run: Path) -> list[Path]:
     from panomap.io import tensorfile
     from panomap.scene.checkpoint import LEGACY
 
+    RunFolder(run).check_links()  # an old, untrusted folder: refuse links before any write
     written = []
     for old, (new, kind) in LEGACY.items():
         src = run / old

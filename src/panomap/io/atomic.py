@@ -1,6 +1,11 @@
 """Atomic, durable file writes: the data goes to a temp file next to the target, is fsynced, then
 moved onto the real name with ``os.replace`` and the folder is fsynced too.
 
+The temp lives in a fresh private folder (``tempfile.mkdtemp``: a new name, created exclusively,
+mode 0700) beside the target. A fixed temp name would let a shared run folder plant a link there
+(``scene.ply.tmp -> ~/.bashrc``) and make the write land on the link's target; a folder that did
+not exist a moment ago can hold no link. A target that is itself a link is refused.
+
 A crash, a kill or a failed writer therefore never leaves a half-written file under the real name,
 which a resumed run or a reader would otherwise take as complete; and after a power cut the file
 is either the old one or the new one (without the fsyncs the rename can reach the disk before the
@@ -13,9 +18,11 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import os
 import shutil
 import signal
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -58,25 +65,56 @@ def _no_space(path: Path, err: OSError) -> DataError:
                      "is left unchanged.")
 
 
+_SCRATCH_SUFFIX = ".tmp"
+
+
+def scratch_prefix(path: Path) -> str:
+    """The start of the private temp folders' names for ``path`` (``.scene.ply.<pid>.``)."""
+    return f".{path.name}.{os.getpid()}."
+
+
+def _remove_stale_scratch(path: Path) -> None:
+    """Remove the temp folders that killed writers of ``path`` left (their PID no longer runs);
+    a link among them is unlinked, never followed."""
+    for old in path.parent.glob(f".{glob.escape(path.name)}.*{_SCRATCH_SUFFIX}"):
+        pid = old.name[len(path.name) + 2:].split(".", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            _remove(old)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True  # another thread of this process may be writing it now
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def atomic_write(path: Path, write: Callable[[Path], object], suffix: str = "",
                  same_name: bool = False) -> Path:
     """Call ``write(tmp)``, fsync ``tmp``, move it onto ``path`` and fsync the folder.
 
-    ``suffix`` ends the temp name, for writers that choose the format from it (``.npz`` for
-    numpy, ``.ply``/``.pcd`` for Open3D). ``same_name`` puts the temp in a hidden sibling folder
-    under ``path``'s own name instead, for writers that record their file's name inside it (a
-    ROS 2 bag names its database after its folder). ``write`` may make a file or a folder. The
-    parent folder is created; a temp left by a failing writer is removed. Returns ``path``.
+    ``tmp`` sits in a new private folder next to ``path`` and is named after it (with
+    ``suffix`` appended, for writers that choose the format from it: ``.npz`` for numpy,
+    ``.ply``/``.pcd`` for Open3D; ``same_name`` keeps the name exactly, for writers that record
+    their file's name inside it, as a ROS 2 bag names its database after its folder). ``write``
+    may make a file or a folder. The parent folder is created; the temp folder is removed
+    whatever happens. A ``path`` that is a link is refused. Returns ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if same_name:
-        scratch = path.with_name(f".{path.name}.tmp")
-        _remove(scratch)  # left by a killed writer
-        scratch.mkdir()
-        tmp = scratch / path.name
-    else:
-        scratch = tmp = path.with_name(f"{path.name}.tmp{suffix}")
+    if path.is_symlink():
+        raise DataError(f"{path}: is a link to {os.path.realpath(path)}; panomap does not write "
+                        "through links, so replace it with a plain file.")
+    _remove_stale_scratch(path)
+    scratch = Path(tempfile.mkdtemp(prefix=scratch_prefix(path), suffix=_SCRATCH_SUFFIX,
+                                    dir=path.parent))
+    name = path.name if same_name or path.name.endswith(suffix) else path.name + suffix
+    tmp = scratch / name
     # A file-size limit (ulimit -f) would kill the process with SIGXFSZ before Python sees the
     # error; ignoring the signal turns it into EFBIG, which is reported below like a full disk.
     if hasattr(signal, "SIGXFSZ"):
@@ -94,6 +132,16 @@ def atomic_write(path: Path, write: Callable[[Path], object], suffix: str = "",
     finally:
         _remove(scratch)
     return path
+
+
+def open_new(path: Path):
+    """A binary file handle on a new ``path``, for scratch files that are not outputs: a leftover
+    under the name is unlinked (never followed) and the file is created exclusively, without
+    following links, so a planted link there cannot redirect the write."""
+    path = Path(path)
+    path.unlink(missing_ok=True)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
+    return os.fdopen(fd, "wb")
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:

@@ -112,18 +112,19 @@ class RunFolder:
         return run
 
     def check_links(self) -> None:
-        """Refuse a run folder whose outputs are links out of it: a shared folder with
-        ``mesh -> ~/.ssh`` would otherwise make panomap write wherever the link points."""
+        """Refuse a run folder that holds a link anywhere inside it, or whose own outputs lead out
+        of it: a shared folder with ``mesh -> ~/.ssh`` or ``loss.json -> ~/.bashrc`` would
+        otherwise make panomap write, or read, wherever the link points. The walk never follows
+        a link, so a loop or a link to ``/`` costs nothing."""
         if not self.root.is_dir():
             return
-        root = self.root.resolve()
-        outputs = (self.config_path, self.run_json, self.checkpoint, self.scene_model,
-                   self.map_summary, self.metrics, self.demo_json, self.mesh_path.parent,
-                   self.mesh_path, self.panoptic_path, self.instances_dir, self.root / "tsdf")
-        for p in outputs:
-            if p.is_symlink() or (p.exists() and not p.resolve().is_relative_to(root)):
-                raise DataError(f"{p}: is a link to {p.resolve()}; panomap writes only inside "
-                                "its run folder, so replace the link with a plain file or folder.")
+        for top, dirs, files in os.walk(self.root, followlinks=False):
+            for name in dirs + files:
+                p = Path(top) / name
+                if p.is_symlink():
+                    raise DataError(f"{p}: is a link to {os.path.realpath(p)}; panomap writes "
+                                    "only inside its run folder, so replace the link with a "
+                                    "plain file or folder.")
 
     def holds_results(self) -> bool:
         from panomap.scene.checkpoint import LEGACY

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from panomap.io.atomic import atomic_write_text
+from panomap.io.atomic import atomic_write_text, open_new
 from panomap.mesh.ply import FACE_INDICES, SEMANTIC_RAW, assemble_ply
 from panomap.sim.geometry import LabelledMesh
 from panomap.sim.parts import ParkedCar
@@ -37,7 +37,7 @@ def write_mesh_ply(path: Path, meshes: LabelledMesh | Iterable[LabelledMesh]) ->
     path.parent.mkdir(parents=True, exist_ok=True)
     vbody, fbody = path.with_name(path.name + ".v"), path.with_name(path.name + ".f")
     nv = nf = 0
-    with open(vbody, "wb") as fv, open(fbody, "wb") as ff:
+    with open_new(vbody) as fv, open_new(fbody) as ff:
         for mesh in meshes:
             v = np.empty(len(mesh.vertices), _VERTEX)
             for k, name in enumerate("xyz"):

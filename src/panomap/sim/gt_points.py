@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from panomap.io.atomic import atomic_write
+from panomap.io.atomic import atomic_write, open_new
 from panomap.io.voxels import key_axis, voxel_keys
 from panomap.mesh.ply import SEMANTIC_RAW, assemble_ply
 
@@ -111,7 +111,7 @@ class VoxelAccumulator:
         path.parent.mkdir(parents=True, exist_ok=True)
         body = path.with_name(path.name + ".body")
         count = 0
-        with open(body, "wb") as f:
+        with open_new(body) as f:
             for chunk in self.chunks():
                 f.write(chunk.tobytes())
                 count += len(chunk)
