@@ -20,7 +20,11 @@ $(STAMP): pyproject.toml uv.lock
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	@test -x $(UV) || $(BIN)/pip install -q "uv==$(UV_VERSION)"
 	@# --locked: refuse a lock that disagrees with pyproject.toml instead of quietly re-resolving.
-	$(UV) sync --locked $(EXTRAS) --python $(BIN)/python
+	@# --compile-bytecode: the .pyc files are written once here. Where PYTHONDONTWRITEBYTECODE is
+	@# set, Python never writes them itself, and every command then spent 4-11 s compiling
+	@# torch's, Open3D's and our sources (benchmarks/speed.py shows the import time).
+	$(UV) sync --locked --compile-bytecode $(EXTRAS) --python $(BIN)/python
+	$(BIN)/python -m compileall -q src
 	@touch $(STAMP)
 
 demo: setup

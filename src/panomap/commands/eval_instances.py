@@ -27,17 +27,16 @@ def eval_instances(
     sets: options.Set = None,
 ) -> None:
     """CD (both) and F@0.05/0.1 m of every method against the true car meshes."""
-    import torch
     from rich.console import Console
     from rich.table import Table
 
+    from panomap.device import use_threads
     from panomap.instance.evaluate import EvalSettings, evaluate_run, summary_rows
     from panomap.run import Run
 
     run = Run.open(run_dir)
     cfg = options.resolve(config, sets, run.config)
-    if cfg.train.num_threads:
-        torch.set_num_threads(cfg.train.num_threads)
+    use_threads(cfg.train.num_threads)
     chosen = [m.strip() for m in methods.split(",") if m.strip()]
     settings = EvalSettings(methods=tuple(chosen), num_points=num_points, siren_steps=siren_steps,
                             render=render)

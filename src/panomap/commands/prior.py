@@ -45,10 +45,10 @@ def prior_train(
     Sizes, epochs and the time limit are the config's prior section (`panomap config dump`),
     e.g. --set prior.epochs=100 --set prior.time_limit_min=30; threads are train.num_threads.
     """
-    import torch
     from rich.console import Console
     from rich.table import Table
 
+    from panomap.device import use_threads
     from panomap.errors import ConfigError
     from panomap.instance.sdf_samples import build_cache, load_cache
     from panomap.instance.shapes import training_shapes
@@ -57,8 +57,7 @@ def prior_train(
     cfg = options.resolve(config, sets)
     p = cfg.prior
     cars = cars or p.cars
-    if cfg.train.num_threads:
-        torch.set_num_threads(cfg.train.num_threads)
+    use_threads(cfg.train.num_threads)
     cache = cache or _default_cache(cars)
     began = time.monotonic()
     paths = build_cache(training_shapes(cars, p.shapes), cache, p.samples_per_shape)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from panomap.config.section import Section
 
@@ -167,10 +167,19 @@ class TrainConfig(Section):
     checkpoint_every_keyframes: int = Field(10, ge=1)
     seed: int = 0
     device: Literal["auto", "cpu", "cuda"] = "auto"
-    num_threads: int | None = Field(None, ge=1, description="torch CPU threads; None = torch's.")
+    num_threads: int | str | None = Field(
+        None, description="CPU threads of every stage (training, meshing, queries, eval, "
+        "instances): a number, or auto / None: the cores the load average leaves free.")
     export_points_voxel_m: float | None = Field(
         None, gt=0.0, description="Map points kept in the query map: one per voxel; None = all."
     )
+
+    @field_validator("num_threads")
+    @classmethod
+    def _threads(cls, v: int | str | None) -> int | str | None:
+        if v is None or v == "auto" or (isinstance(v, int) and v >= 1):
+            return v
+        raise ValueError("must be a positive number of threads or 'auto'")
 
 
 class TilesConfig(Section):

@@ -59,7 +59,7 @@ train:
   learning_rate: 1.0e-2
   checkpoint_every_keyframes: 10
   device: auto
-  num_threads: 1
+  num_threads: auto             # both cores when they are free, one when another job holds one
   export_points_voxel_m: 0.25   # the mesher's mask points, thinned to one per 25 cm
 mesh:
   resolution_m: 0.1

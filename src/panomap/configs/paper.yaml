@@ -47,7 +47,7 @@ train:
   learning_rate: 1.0e-4
   checkpoint_every_keyframes: 10
   device: auto
-  num_threads: null             # torch's default
+  num_threads: null             # auto: the cores the load average leaves free
   export_points_voxel_m: null   # every replay point stays in the map
 mesh:
   resolution_m: 0.2

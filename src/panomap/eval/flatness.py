@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from panomap.device import compute_threads
+
 ROAD_TRAIN_ID = 9
 
 
@@ -20,7 +22,8 @@ def plane_residuals(points: np.ndarray, query: np.ndarray, neighbourhood_m: floa
     ``neighbourhood_m`` of it (NaN where fewer than ``min_neighbours`` are found)."""
     tree = cKDTree(points)
     out = np.full(len(query), np.nan)
-    for i, nbrs in enumerate(tree.query_ball_point(query, neighbourhood_m, workers=-1)):
+    near = tree.query_ball_point(query, neighbourhood_m, workers=compute_threads())
+    for i, nbrs in enumerate(near):
         if len(nbrs) < min_neighbours:
             continue
         nb = points[nbrs]

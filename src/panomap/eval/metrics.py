@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from panomap.device import compute_threads
 from panomap.errors import DataError
 
 
@@ -19,7 +20,7 @@ def nearest_distances(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     # hundreds of times slower; they do not change any nearest distance, so drop them.
     dst = np.unique(np.asarray(dst, dtype=np.float64), axis=0)
     tree = cKDTree(dst)
-    dist, _ = tree.query(np.asarray(src, dtype=np.float64), k=1, workers=-1)
+    dist, _ = tree.query(np.asarray(src, dtype=np.float64), k=1, workers=compute_threads())
     return dist
 
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
+from panomap.device import compute_threads
 from panomap.errors import ConfigError, DataError
 from panomap.io.labels import IGNORE_TRAIN_ID, train_colors
 
@@ -29,7 +30,7 @@ def nearest_labels(vertices: np.ndarray, map_xyz: np.ndarray, map_ids: np.ndarra
     if not labelled.any():
         raise DataError("the map holds no labelled points to colour the mesh by nearest label.")
     tree = cKDTree(np.asarray(map_xyz, dtype=np.float64)[labelled])
-    _, idx = tree.query(vertices, k=1, workers=-1)
+    _, idx = tree.query(vertices, k=1, workers=compute_threads())
     return map_ids[labelled][idx].astype(np.uint8)
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from panomap.device import compute_threads
 from panomap.mesh.grid import Grid
 
 SdfFn = Callable[[np.ndarray], np.ndarray]
@@ -126,7 +127,8 @@ def _near_map(tile: _Tile, cells: np.ndarray, step: int, mask, near: np.ndarray 
     todo = ~(bound + 1e-6 < r)
     near = near.copy()
     if np.any(todo):
-        d, i = mask.tree.query(centres[todo], k=1, distance_upper_bound=r, workers=-1)
+        d, i = mask.tree.query(centres[todo], k=1, distance_upper_bound=r,
+                               workers=compute_threads())
         near[todo] = np.where(np.isfinite(d), i, -1)  # MapMask's test: a point within r
     keep = ~todo | (near >= 0)
     return cells[keep], near[keep]

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from panomap.device import compute_threads
+
 
 class MapMask:
     """``mask(centres, slack_m)``: True where a map point lies within distance_m + slack_m."""
@@ -23,5 +25,5 @@ class MapMask:
         if len(centres) == 0:
             return np.zeros(0, dtype=bool)
         r = self.distance_m + slack_m
-        d, _ = self.tree.query(centres, k=1, distance_upper_bound=r, workers=-1)
+        d, _ = self.tree.query(centres, k=1, distance_upper_bound=r, workers=compute_threads())
         return np.isfinite(d)

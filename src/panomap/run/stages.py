@@ -80,6 +80,7 @@ class Run(RunFolder):
 
         self.require_model()
         cfg = mesh_cfg if mesh_cfg is not None else self.config.mesh
+        self.use_threads()
         return mesh_scene(self._scene(device), cfg, self.mesh_path, progress=progress)
 
     def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
@@ -92,6 +93,7 @@ class Run(RunFolder):
             raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
                             "first.")
         cfg = eval_cfg if eval_cfg is not None else self.config.eval
+        self.use_threads()
         out = evaluate_scene(self._scene(device), self.scene_model, self.mesh_path,
                              self.ground_truth(gt), cfg)
         self.write_json(self.metrics, out)
@@ -109,10 +111,7 @@ class Run(RunFolder):
         from panomap.instance.pipeline import run_instances
 
         cfg = cfg if cfg is not None else self.config
-        if cfg.train.num_threads:
-            import torch
-
-            torch.set_num_threads(cfg.train.num_threads)
+        self.use_threads(cfg)
         return run_instances(self.root, dataset if dataset is not None else self.dataset(),
                              cfg.instance, cfg.sampling.keyframe_every, cars=cars,
                              progress=progress, device=pick_device(device or cfg.train.device))
@@ -151,6 +150,14 @@ class Run(RunFolder):
                             "first.")
         return render_ply(self.mesh_path, out or self.render_path("scene"),
                           title or f"semantic mesh: {self.root}")
+
+    def use_threads(self, cfg: Config | None = None) -> int:
+        """Apply the run's ``train.num_threads`` (``auto``: from the load average) to this
+        process's compute; returns the count chosen, which the stage's summary shows."""
+        from panomap.device import use_threads
+
+        self.threads = use_threads((cfg if cfg is not None else self.config).train.num_threads)
+        return self.threads
 
     def _scene(self, device: str | None):
         from panomap.device import pick_device

@@ -30,7 +30,8 @@ LEGACY = {LEGACY_CHECKPOINT_NAME: (CHECKPOINT_NAME, CHECKPOINT_KIND),
           "scene_model.pt": (SCENE_MODEL_NAME, SCENE_MODEL_KIND)}
 # Settings that say how a run is executed, not what it learns: a resume may change them.
 RESUMABLE_CHANGES = {"train.device", "train.num_threads"}
-WALL_CLOCK_STATS = ("train_s", "points_per_s", "wall_s")
+# How a run went, not what it made: kept out of the map so equal maps are equal bytes.
+WALL_CLOCK_STATS = ("train_s", "points_per_s", "surface_points_per_s", "wall_s", "threads")
 CHECKED_SECTIONS = ("data", "scene", "sampling", "loss", "model", "train")
 
 

@@ -10,8 +10,11 @@ The table size is fixed, so the map's memory does not grow with the scene (the p
 constant-memory claim), while the fine levels give the field local capacity at 10 cm that one
 global Fourier MLP lacks.
 
-Issue 11's prototype measured on this CPU that a bit mask costs 1/17 of ``torch.remainder`` on
-int64 hashes and ``index_select`` 1/3.5 of advanced indexing, so both are used here.
+On the CPU the encoding runs as compiled kernels (:mod:`panomap.scene.grid_kernels`), forward
+and table gradient; ``reference`` is the pure-torch definition, which serves CUDA, an analytic
+gradient with respect to the points (double backward), and the tests that hold the kernels to it.
+In the reference, a bit mask costs 1/17 of ``torch.remainder`` on int64 hashes and
+``index_select`` 1/3.5 of advanced indexing on this CPU, so both are used.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 from torch import nn
+
+from panomap.scene.grid_kernels import HashGridFunction
 
 # instant-NGP's spatial-hash primes (the first is 1, so x needs no multiply).
 _PRIMES = (1, 2_654_435_761, 805_459_861)
@@ -47,6 +52,8 @@ class HashGridEncoding(nn.Module):
         dense = (res + 1) ** 3 <= self.table_size
         self.register_buffer("resolution", torch.from_numpy(res), persistent=False)
         self.register_buffer("dense", torch.from_numpy(dense), persistent=False)
+        self._res_np, self._dense_np = res, dense  # the kernels' copies (never on a GPU)
+        self.use_kernels = True  # False: always the pure-torch reference
         gen = torch.Generator().manual_seed(seed)
         table = (torch.rand(levels * self.table_size, features, generator=gen) * 2 - 1)
         self.table = nn.Parameter(table * init_scale)
@@ -63,6 +70,14 @@ class HashGridEncoding(nn.Module):
         return idx + level * self.table_size
 
     def forward(self, p: torch.Tensor) -> torch.Tensor:
+        if (self.use_kernels and p.device.type == "cpu" and not p.requires_grad
+                and p.dtype == torch.float32 and self.table.dtype == torch.float32):
+            return HashGridFunction.apply(p, self.table, self._res_np, self._dense_np,
+                                          self.table_size - 1)
+        return self.reference(p)
+
+    def reference(self, p: torch.Tensor) -> torch.Tensor:
+        """The encoding in pure torch, differentiable in the points and the table."""
         # One level at a time: the (N, 8) intermediates of a level stay in cache, which made
         # this 2-4x faster than one (L, N, 8, 3) pass, measured on this CPU at 16k and 65k points.
         n = p.shape[0]

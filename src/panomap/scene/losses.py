@@ -66,16 +66,18 @@ def scene_loss(
     # The off-surface points arrive ordered global | local | near: take the eikonal subset
     # evenly across the layers.
     perm = torch.randperm(len(off_xyz), device=off_xyz.device)
+    use_rays = ray_xyz is not None and len(ray_xyz) > 0 and cfg.ray_weight > 0
     if cfg.gradient == "finite_difference":
-        terms, f_surf = _fd_terms(model, surf_xyz, surf_normal, off_xyz[perm[:n_eik]], off_xyz,
-                                  cfg)
-        logits = terms.pop("_logits")
+        terms, f_surf, logits, f_ray = _fd_terms(model, surf_xyz, surf_normal,
+                                                 off_xyz[perm[:n_eik]], off_xyz, cfg,
+                                                 ray_xyz if use_rays else None)
     else:
         terms, f_surf = _analytic_terms(model, surf_xyz, surf_normal, off_xyz[perm[:n_eik]],
                                         off_xyz[perm[n_eik:]], cfg)
         logits = None
-    if ray_xyz is not None and len(ray_xyz) and cfg.ray_weight > 0:
-        terms["ray"] = ray_bce(model.sdf_m(ray_xyz), ray_target_m, cfg.ray_sigmoid_scale_m)
+        f_ray = model.sdf_m(ray_xyz) if use_rays else None
+    if use_rays:
+        terms["ray"] = ray_bce(f_ray, ray_target_m, cfg.ray_sigmoid_scale_m)
     labelled = surf_label > 0
     if cfg.semantic_weight > 0 and bool(labelled.any()):
         logits = (model.semantic_logits(surf_xyz[labelled]) if logits is None
@@ -113,22 +115,36 @@ def _analytic_terms(model, surf_xyz, surf_normal, off_grad, off_plain, cfg):
     return terms, f_surf
 
 
-def _fd_terms(model, surf_xyz, surf_normal, eik_xyz, off_xyz, cfg):
-    """The same terms with central-difference gradients; the semantic logits come from the
-    surface points' one encoding pass."""
-    f_surf, logits = model.sdf_and_logits(surf_xyz)
+def _fd_terms(model, surf_xyz, surf_normal, eik_xyz, off_xyz, cfg, ray_xyz=None):
+    """The same terms with central-difference gradients. Every point of the step (surface,
+    probes, off-surface, ray samples) goes through one encoding pass and one SDF MLP pass: one
+    grid lookup and one table gradient per step instead of four, which halved the step on the
+    CPU (benchmarks/speed.py); the semantic logits come from the surface rows of that pass."""
     n_norm = len(surf_xyz) if cfg.normal_points_per_iter is None else cfg.normal_points_per_iter
     n_norm = min(n_norm, len(surf_xyz)) if cfg.normal_weight > 0 else 0
     probe = torch.cat([eik_xyz, surf_xyz[:n_norm]])
-    g = fd_gradient(model, probe, cfg.finite_difference_step_m) if len(probe) else None
+    h_step = float(cfg.finite_difference_step_m) / float(model.half_extent_m)
+    e = _AXES.to(surf_xyz) * h_step
+    parts = [surf_xyz] + [probe + e[i] for i in range(3)] + [probe - e[i] for i in range(3)]
+    if cfg.off_surface_weight > 0:
+        parts.append(off_xyz)
+    if ray_xyz is not None:
+        parts.append(ray_xyz)
+    sizes = [len(t) for t in parts]
+    h = model.encoding(torch.cat(parts))
+    f = torch.split(model.sdf_net(h).squeeze(-1) * model.output_scale_m, sizes)
+    ns = len(surf_xyz)
+    f_surf, logits = f[0], model.semantic_net(h[:ns])
+    g = None
+    if len(probe):
+        g = (torch.stack(f[1:4]) - torch.stack(f[4:7])).T / (2.0 * cfg.finite_difference_step_m)
     zero = f_surf.new_zeros(())
+    f_off = f[7] if cfg.off_surface_weight > 0 else off_xyz[:0, 0]
     terms = {
         "eik": (g.norm(dim=-1) - 1.0).abs().mean() if g is not None else zero,
         "surf": f_surf.abs().mean(),
         "normal": (1.0 - F.cosine_similarity(g[len(eik_xyz):], surf_normal[:n_norm],
                                              dim=-1)).mean() if n_norm else zero,
-        "off": _psi(model.sdf_m(off_xyz) if cfg.off_surface_weight > 0 else off_xyz[:0, 0],
-                    cfg, f_surf),
-        "_logits": logits,
+        "off": _psi(f_off, cfg, f_surf),
     }
-    return terms, f_surf
+    return terms, f_surf, logits, (f[-1] if ray_xyz is not None else None)

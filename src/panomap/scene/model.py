@@ -47,6 +47,18 @@ def mlp(in_dim: int, hidden: int, layers: int, out_dim: int, activation: str) ->
     return nn.Sequential(*mods)
 
 
+# Points per chunk of an inference query: the (chunk, hidden) activations then stay in the
+# cache; 16k ran the 2x64 MLP ~1.5x faster than 64k chunks on this CPU (benchmarks/speed.py).
+INFERENCE_CHUNK = 16_384
+
+
+def _run_mlp(net: nn.Sequential, h: torch.Tensor) -> torch.Tensor:
+    """``net(h)`` without autograd, ReLU in place (no second copy of each activation)."""
+    for layer in net:
+        h = layer(h) if not isinstance(layer, nn.ReLU) else h.relu_()
+    return h
+
+
 class SceneModel(nn.Module):
     def __init__(self, cfg: ModelConfig, half_extent_m: float, seed: int = 0):
         super().__init__()
@@ -72,6 +84,23 @@ class SceneModel(nn.Module):
         """Both heads from one encoding pass (the grid lookup is the expensive part)."""
         h = self.encoding(p_unit)
         return self.sdf_net(h).squeeze(-1) * self.output_scale_m, self.semantic_net(h)
+
+    @torch.inference_mode()
+    def query(self, p_unit: torch.Tensor, sdf: bool = True, semantics: bool = False,
+              chunk: int = INFERENCE_CHUNK) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        """(SDF in metres, semantic logits) of points that need no gradient, in one encoding
+        pass per chunk and either head or both, with no autograd graph and the activations
+        applied in place: the path of the mesher, the query API, the viewer and eval."""
+        f = torch.empty(len(p_unit), device=p_unit.device) if sdf else None
+        z = (torch.empty(len(p_unit), self.semantic_net[-1].out_features, device=p_unit.device)
+             if semantics else None)
+        for s in range(0, len(p_unit), chunk):
+            h = self.encoding(p_unit[s:s + chunk])
+            if f is not None:
+                f[s:s + chunk] = _run_mlp(self.sdf_net, h).squeeze(-1) * self.output_scale_m
+            if z is not None:
+                z[s:s + chunk] = _run_mlp(self.semantic_net, h)
+        return f, z
 
 
     def export_state_dict(self, save_dtype: str = "float32") -> dict[str, torch.Tensor]:

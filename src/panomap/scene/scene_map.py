@@ -90,29 +90,43 @@ class SceneMap:
     def model_bytes(self) -> int:
         return model_bytes(self.model)
 
-    def _chunks(self, xyz_m: np.ndarray, fn) -> np.ndarray:
+    def _query(self, xyz_m: np.ndarray, sdf: bool, semantics: bool):
+        """The fused inference query (SceneModel.query) of world points, in chunks."""
         xyz_m = np.asarray(xyz_m, dtype=np.float64).reshape(-1, 3)
-        out = []
-        with torch.no_grad():
-            for i in range(0, len(xyz_m), self.chunk_points):
-                unit = self.normalizer.to_unit(xyz_m[i : i + self.chunk_points])
-                out.append(fn(torch.from_numpy(unit).to(self.device)).cpu().numpy())
-            if not out:
-                return fn(torch.zeros(0, 3, device=self.device)).cpu().numpy()
-        return np.concatenate(out)
+        f_out = np.empty(len(xyz_m), np.float32) if sdf else None
+        z_out = None
+        for i in range(0, max(len(xyz_m), 1), self.chunk_points):
+            unit = self.normalizer.to_unit(xyz_m[i : i + self.chunk_points])
+            f, z = self.model.query(torch.from_numpy(unit).to(self.device), sdf, semantics)
+            if f is not None:
+                f_out[i : i + len(unit)] = f.cpu().numpy()
+            if z is not None:
+                z = z.cpu().numpy()
+                if z_out is None:
+                    z_out = np.empty((len(xyz_m), z.shape[1]), np.float32)
+                z_out[i : i + len(unit)] = z
+        return f_out, z_out
 
     def sdf(self, xyz_m: np.ndarray) -> np.ndarray:
         """(N,) signed distance in metres; positive in free space."""
-        return self._chunks(xyz_m, self.model.sdf_m).astype(np.float32)
+        return self._query(xyz_m, True, False)[0]
+
+    def semantic_logits(self, xyz_m: np.ndarray) -> np.ndarray:
+        """(N, 20) logits of the semantic head."""
+        return self._query(xyz_m, False, True)[1]
 
     def semantic_probs(self, xyz_m: np.ndarray) -> np.ndarray:
         """(N, 20) class probabilities; class 0 ('ignored') is never trained, so stays small."""
-        return self._chunks(xyz_m, lambda p: torch.softmax(self.model.semantic_logits(p), -1))
+        return torch.softmax(torch.from_numpy(self.semantic_logits(xyz_m)), -1).numpy()
 
     def semantics(self, xyz_m: np.ndarray) -> np.ndarray:
-        """(N,) train ids (argmax of the semantic head, per chunk: no (N, 20) logits kept)."""
-        ids = self._chunks(xyz_m, lambda p: self.model.semantic_logits(p).argmax(-1))
-        return ids.astype(np.uint8)
+        """(N,) train ids (argmax of the semantic head)."""
+        return self.semantic_logits(xyz_m).argmax(-1).astype(np.uint8)
+
+    def sdf_and_semantics(self, xyz_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) SDF and (N,) train ids from one encoding pass (the viewer, eval)."""
+        f, z = self._query(xyz_m, True, True)
+        return f, z.argmax(-1).astype(np.uint8)
 
     def map_points(self) -> tuple[np.ndarray, np.ndarray]:
         """The replay memory: on-surface map points (M,3) in world metres and their train ids."""

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from panomap.config import Config
+from panomap.device import use_threads
 from panomap.io.base import Dataset
 from panomap.io.preprocess import keyframe_indices
 from panomap.io.voxels import voxel_keys
@@ -43,15 +44,17 @@ from panomap.scene.stream import iter_keyframes
 class Trainer:
     def __init__(self, cfg: Config, dataset: Dataset, run_dir: Path, device: torch.device):
         self.cfg, self.dataset, self.run_dir, self.device = cfg, dataset, Path(run_dir), device
-        if cfg.train.num_threads:
-            torch.set_num_threads(cfg.train.num_threads)
+        self.threads = use_threads(cfg.train.num_threads)
         torch.manual_seed(cfg.train.seed)
         self.rng = np.random.default_rng(cfg.train.seed)
         self.norm: Normalizer = make_normalizer(
             cfg.scene.bounds_min_m, cfg.scene.bounds_max_m, dataset.poses, cfg.data.max_range_m
         )
         self.model = SceneModel(cfg.model, self.norm.half_extent_m, seed=cfg.train.seed).to(device)
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.train.learning_rate)
+        # fused: one kernel over each parameter instead of a dozen passes (2.5x on the CPU for the
+        # 1.3 M table entries, benchmarks/speed.py); the same update rule.
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.train.learning_rate,
+                                    fused=device.type in ("cpu", "cuda"))
         s = cfg.sampling
         self.memory = ReplayMemory(s.replay_voxel_size_m, s.replay_points_per_voxel,
                                    s.replay_max_points)
@@ -60,7 +63,8 @@ class Trainer:
         self.next_keyframe = 0
         self.final_done = 0
         self.stats = {"iterations": 0, "points": 0, "train_s": 0.0, "dropped_out_of_bounds": 0,
-                      "removed_dynamic": 0, "keyframes": 0, "last_terms": {}}
+                      "removed_dynamic": 0, "keyframes": 0, "last_terms": {},
+                      "surface_points": 0}
         # callable(event, trainer, terms): "step" after each step, "keyframe" after each keyframe
         # (the loss history and the live viewer in panomap.viz.viewer.live use it).
         self.callbacks: list = []
@@ -90,6 +94,7 @@ class Trainer:
         self.stats["train_s"] += time.perf_counter() - t0
         self.stats["iterations"] += 1
         self.stats["points"] += len(b.surf_xyz) + len(b.off_xyz) + b.counts.get("ray", 0)
+        self.stats["surface_points"] += len(b.surf_xyz)
         self.stats["last_terms"] = terms
         for cb in self.callbacks:
             cb("step", self, terms)
@@ -205,6 +210,8 @@ class Trainer:
             norm = check_normalizer(Normalizer.from_state_dict(state["normalizer"]), path)
             # The per-point fields (the memory's other entries, e.g. origins, have their own rows).
             check_points_state({k: state["memory"][k] for k in REPLAY_FIELDS}, path)
+            if isinstance(state["stats"], dict):  # a checkpoint from before it was counted
+                state["stats"].setdefault("surface_points", 0)
             if set(state["stats"]) != set(self.stats) or min(
                     int(state["next_keyframe"]), int(state["final_done"])) < 0:
                 raise KeyError("stats")
@@ -259,6 +266,8 @@ class Trainer:
             "model_bytes": weights, "map_points": int(len(xyz)),
             "query_map_bytes": query, "mapping_state_bytes": query + self.memory.nbytes + optim,
             "half_extent_m": self.norm.half_extent_m, "loss_terms": s["last_terms"],
+            "surface_points_per_s": s["surface_points"] / max(s["train_s"], 1e-9),
+            "threads": self.threads,
         }
 
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from panomap.device import compute_threads
 from panomap.instance.panoptic import face_labels
 from panomap.io.labels import TRAIN_COLORS_RGB, TRAIN_NAMES
 
@@ -166,7 +167,8 @@ def add_error(scene: ViewScene, vertices: np.ndarray, gt_xyz: np.ndarray,
     import matplotlib
     from scipy.spatial import cKDTree
 
-    dist, _ = cKDTree(np.asarray(gt_xyz, np.float64)).query(vertices, k=1, workers=-1)
+    tree = cKDTree(np.asarray(gt_xyz, np.float64))
+    dist, _ = tree.query(vertices, k=1, workers=compute_threads())
     scene.add("semantic_err", dist, "f4")
     lut = (matplotlib.colormaps["viridis"](np.linspace(0, 1, 256))[:, :3] * 255).round()
     info = {"max_m": float(max_m), "lut": lut.astype(int).tolist(),
