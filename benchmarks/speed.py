@@ -87,32 +87,42 @@ def export_scans(data: Path, out: Path, keyframes_only: bool) -> int:
     return len(keys)
 
 
-def query_rates(run: Path, n: int = 1_000_000) -> list[tuple[str, float]]:
+def _variants(device: str) -> list[tuple[int, bool]]:
+    """(threads, compiled kernels) to measure: on CUDA the torch encoding runs on the GPU."""
+    return [(1, True)] if device == "cuda" else [(t, k) for t in (1, 2) for k in (True, False)]
+
+
+def _label(what: str, device: str, threads: int, kernels: bool) -> str:
+    if device == "cuda":
+        return f"{what}, CUDA, torch encoding"
+    return (f"{what}, {threads} thread{'s' * (threads > 1)}, "
+            f"{'kernels' if kernels else 'torch reference'}")
+
+
+def query_rates(run: Path, n: int = 1_000_000, device: str = "cpu") -> list[tuple[str, float]]:
     """SceneMap.sdf queries/s near the surface (map points + 5 cm noise), kernels vs reference,
     on one thread and two."""
     from panomap.device import use_threads
     from panomap.scene import SceneMap
 
-    scene = SceneMap.load(run)
+    scene = SceneMap.load(run, device)
     xyz, _ = scene.map_points()
     rng = np.random.default_rng(0)
     pts = xyz[rng.integers(0, len(xyz), n)] + rng.normal(0, 0.05, (n, 3))
     rows = []
-    for threads in (1, 2):
+    for threads, kernels in _variants(device):
         use_threads(threads)
-        for kernels in (True, False):
-            scene.model.encoding.use_kernels = kernels
-            scene.sdf(pts[:50_000])  # warm up (and compile the kernels once)
-            t0 = time.perf_counter()
-            scene.sdf(pts)
-            rows.append((f"SceneMap.sdf, {threads} thread{'s' * (threads > 1)}, "
-                         f"{'kernels' if kernels else 'torch reference'}",
-                         n / (time.perf_counter() - t0)))
+        scene.model.encoding.use_kernels = kernels
+        scene.sdf(pts[:50_000])  # warm up (and compile the kernels once)
+        t0 = time.perf_counter()
+        scene.sdf(pts)
+        rows.append((_label("SceneMap.sdf", device, threads, kernels),
+                     n / (time.perf_counter() - t0)))
     scene.model.encoding.use_kernels = True
     return rows
 
 
-def train_rates(steps: int = 30) -> list[tuple[str, float]]:
+def train_rates(steps: int = 30, device: str = "cpu") -> list[tuple[str, float]]:
     """Surface points/s of full training steps (sampling, forward, backward, Adam) at the
     default preset's batch, ray samples included, on a synthetic 200k-point memory."""
     from panomap.config import Config
@@ -137,28 +147,29 @@ def train_rates(steps: int = 30) -> list[tuple[str, float]]:
     sampler = Sampler(cfg.sampling, norm)
     lo, hi = norm.unit_box(np.array([-50, -50, 0]), np.array([50, 50, 3]))
     rows = []
-    for threads in (1, 2):
+    for threads, kernels in _variants(device):
         use_threads(threads)
-        for kernels in (True, False):
-            torch.manual_seed(0)
-            model = SceneModel(cfg.model, norm.half_extent_m)
-            model.encoding.use_kernels = kernels
-            opt = torch.optim.Adam(model.parameters(), lr=cfg.train.learning_rate)
-            surf, spent = 0, 0.0
-            for i in range(steps + 2):  # two warm-up steps
-                b = sampler.sample(pool, lo, hi, rng)
-                t0 = time.perf_counter()
-                t = [torch.from_numpy(x) for x in (b.surf_xyz, b.surf_normal, b.surf_label,
-                                                   b.off_xyz, b.ray_xyz, b.ray_target_m)]
-                loss, _ = scene_loss(model, *t[:4], cfg.loss, t[4], t[5])
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
-                if i >= 2:
-                    spent += time.perf_counter() - t0
-                    surf += len(b.surf_xyz)
-            rows.append((f"training, {threads} thread{'s' * (threads > 1)}, "
-                         f"{'kernels' if kernels else 'torch reference'}", surf / spent))
+        torch.manual_seed(0)
+        model = SceneModel(cfg.model, norm.half_extent_m).to(device)
+        model.encoding.use_kernels = kernels
+        opt = torch.optim.Adam(model.parameters(), lr=cfg.train.learning_rate, fused=True)
+        surf, spent = 0, 0.0
+        for i in range(steps + 2):  # two warm-up steps
+            b = sampler.sample(pool, lo, hi, rng)
+            t0 = time.perf_counter()
+            t = [torch.from_numpy(x).to(device) for x in (b.surf_xyz, b.surf_normal,
+                                                          b.surf_label, b.off_xyz, b.ray_xyz,
+                                                          b.ray_target_m)]
+            loss, _ = scene_loss(model, *t[:4], cfg.loss, t[4], t[5])
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            if device == "cuda":
+                torch.cuda.synchronize()
+            if i >= 2:
+                spent += time.perf_counter() - t0
+                surf += len(b.surf_xyz)
+        rows.append((_label("training", device, threads, kernels), surf / spent))
     return rows
 
 
@@ -169,6 +180,8 @@ def main() -> None:
     ap.add_argument("--eval", action="store_true", help="Also score the mesh (F, mIoU).")
     ap.add_argument("--vdbfusion-python", help="A Python with vdbfusion (see the docstring).")
     ap.add_argument("--set", action="append", default=[], help="panomap --set for map and mesh")
+    ap.add_argument("--device", default="cpu", help="cpu or cuda (map, mesh, queries, training)")
+    ap.add_argument("--no-baselines", action="store_true", help="Skip the TSDF baselines.")
     a = ap.parse_args()
     work = a.work or Path(tempfile.mkdtemp(prefix="panomap-speed-"))
     load = os.getloadavg()[0]
@@ -179,15 +192,16 @@ def main() -> None:
         data = work / "small"
         if not (data / "sequences").is_dir():
             child([*PANOMAP, "simulate", "--preset", "small", "--out", str(data)])
-    sets = [x for s in a.set for x in ("--set", s)]
+    sets = [x for s in a.set for x in ("--set", s)] + ["--device", a.device]
     run = work / "run"
     stages = {"map": child([*PANOMAP, "map", str(data), "--out", str(run), "--overwrite",
                             "-q", *sets]),
               "mesh": child([*PANOMAP, "mesh", str(run), "-q", *sets])}
     imports = child([sys.executable, "-c", "import panomap.cli, torch, open3d, numba"])
-    stages["tsdf (Open3D, 0.1 m, keyframes)"] = child([sys.executable, "-c", _TSDF, str(data),
-                                                       str(work / "tsdf.ply")])
-    if a.vdbfusion_python:
+    if not a.no_baselines:
+        stages["tsdf (Open3D, 0.1 m, keyframes)"] = child(
+            [sys.executable, "-c", _TSDF, str(data), str(work / "tsdf.ply")])
+    if a.vdbfusion_python and not a.no_baselines:
         for name, keyframes_only in (("all scans", False), ("keyframes", True)):
             scans = work / f"vdb_{name.replace(' ', '_')}"
             count = export_scans(data, scans, keyframes_only)
@@ -195,7 +209,7 @@ def main() -> None:
                 [a.vdbfusion_python, "-c", _VDB, str(scans)])
     summary = json.loads((run / "map_summary.json").read_text())
     ref = next((v["cpu_s"] for k, v in stages.items() if k.startswith("VDBFusion 0.1 m, all")),
-               stages["tsdf (Open3D, 0.1 m, keyframes)"]["cpu_s"])
+               stages.get("tsdf (Open3D, 0.1 m, keyframes)", stages["map"])["cpu_s"])
     print("\n| stage | CPU s | wall s | CPU / reference |\n|---|---:|---:|---:|")
     both = stages["map"]["cpu_s"] + stages["mesh"]["cpu_s"]
     for name, r in stages.items():
@@ -208,7 +222,7 @@ def main() -> None:
           f"{summary.get('threads', '?')} thread(s), {summary.get('surface_points_per_s', 0):,.0f}"
           " surface points/s", flush=True)
     print("\n| measurement | per second |\n|---|---:|")
-    for name, rate in query_rates(run) + train_rates():
+    for name, rate in query_rates(run, device=a.device) + train_rates(device=a.device):
         print(f"| {name} | {rate:,.0f} |", flush=True)
     if a.eval:
         child([*PANOMAP, "eval", str(run), *sets])
