@@ -1,7 +1,9 @@
-"""The one place where panomap chooses a torch device.
+"""The one place where panomap chooses a torch device and the number of CPU threads.
 
 Nothing else in the package calls into ``torch.cuda``: a CPU-only machine must never touch it
-unless the user asked for ``cuda`` explicitly.
+unless the user asked for ``cuda`` explicitly. Every stage takes its thread count from
+:func:`use_threads` (torch's intra-op threads, the compiled hash-grid kernels' pool and the
+k-d tree queries alike), so ``train.num_threads`` means the same thing everywhere.
 """
 
 from __future__ import annotations

@@ -151,12 +151,13 @@ def _print_summary(run_dir: Path, s: dict) -> None:
     table.add_column("what", style="bold")
     table.add_column("value")
     rows = [
-        ("device", s["device"]),
+        ("device", f"{s['device']}, {s.get('threads', '?')} CPU thread(s)"),
         ("keyframes", f"{s['keyframes']}"),
         ("iterations", f"{s['iterations']}"),
         ("training time", f"{s['train_s']:.1f} s"),
         ("wall time (this session)", f"{s['wall_s']:.1f} s"),
-        ("throughput", f"{s['points_per_s']:,.0f} points/s"),
+        ("throughput", f"{s['points_per_s']:,.0f} points/s "
+                       f"({s.get('surface_points_per_s', 0):,.0f} surface points/s)"),
         ("points dropped outside bounds", f"{s['dropped_out_of_bounds']:,}"),
         ("dynamic / outlier points removed", f"{s['removed_dynamic']:,}"),
         ("replay memory", f"{s['replay_points']:,} points, {s['replay_bytes'] / 1e6:.1f} MB"),

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.config import MeshConfig
+from panomap.device import compute_threads
 from panomap.errors import DataError
 from panomap.mesh.colour import (
     GEOMETRY_COLOURINGS,
@@ -98,6 +99,7 @@ def summary_table(sm: SceneMesh):
         ("grid nodes (N_x+1, N_y+1, N_z+1)", f"{g.shape}"),
         ("N_x, N_z, Z_start (eqs. 16-17)", f"{g.n_x}, {g.n_z}, {g.z_start}"),
         ("SDF queries", f"{sm.mesh.num_queries:,} ({sm.mesh.num_queries / g.num_nodes:.1%})"),
+        ("CPU threads", f"{compute_threads()}"),
         ("coloured by", sm.color_by),
         ("time (s)", f"{sm.seconds:.1f}"),
         ("file size (MB)", f"{sm.file_bytes / 1e6:.2f}"),

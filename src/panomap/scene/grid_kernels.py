@@ -15,6 +15,7 @@ thread scatters into its own rows of the table gradient and no update races anot
 
 from __future__ import annotations
 
+import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -129,6 +130,15 @@ def table_grad_levels(p, grad_out, res, dense, mask, grad_table, levels_todo
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
 _pool_lock = threading.Lock()
+
+
+def _forget_pool() -> None:
+    """In a forked child the pool's threads do not exist: a new one is made on the next call."""
+    global _pool, _pool_size, _pool_lock
+    _pool, _pool_size, _pool_lock = None, 0, threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 def _executor(threads: int) -> ThreadPoolExecutor:
