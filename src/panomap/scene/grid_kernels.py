@@ -121,10 +121,17 @@ def table_grad_levels(p, grad_out, res, dense, mask, grad_table, levels_todo
             py = min(max(p[i, 1], -one), one) + one
             pz = min(max(p[i, 2], -one), one) + one
             _corners(px, py, pz, r, d, mask, rows, weights)
-            for f in range(feats):
-                g = grad_out[i, col + f]
+            if feats == 2:  # both features of a row in one visit
+                g0, g1 = grad_out[i, col], grad_out[i, col + 1]
                 for c in range(8):
-                    grad_table[base + rows[c], f] += weights[c] * g
+                    row = base + rows[c]
+                    grad_table[row, 0] += weights[c] * g0
+                    grad_table[row, 1] += weights[c] * g1
+            else:
+                for f in range(feats):
+                    g = grad_out[i, col + f]
+                    for c in range(8):
+                        grad_table[base + rows[c], f] += weights[c] * g
 
 
 _pool: ThreadPoolExecutor | None = None
