@@ -324,11 +324,12 @@ def main() -> None:
                            f"{firsts[('step', 1)]:.0f} fwd+bwd", "none (torch); g++ at run time",
                            "yes (Triton)", tc))
 
-    # C++/OpenMP extension, built into a fresh directory so the build seconds are a cold build.
+    # C++/OpenMP extension, built into a fresh directory so the build seconds are a cold build;
+    # -march=native because it is built on the user's machine, as numba compiles for the host.
     t0 = time.perf_counter()
     (tmp / "cpp").mkdir()
     ext = load_inline("hash_grid_cpp", CPP_SRC, functions=["encode", "table_grad"],
-                      extra_cflags=["-O3", "-fopenmp"], extra_ldflags=["-fopenmp"],
+                      extra_cflags=["-O3", "-march=native", "-fopenmp"], extra_ldflags=["-fopenmp"],
                       build_directory=str(tmp / "cpp"))
     t_cpp = time.perf_counter() - t0
     res = torch.from_numpy(enc._res_np.astype(np.int64))

@@ -60,11 +60,42 @@ def pick_threads(setting: int | str | None = "auto") -> int:
 
 
 def use_threads(setting: int | str | None = "auto") -> int:
-    """Choose the thread count for this process's compute and apply it to torch; returns it."""
+    """Choose the thread count for this process's compute and apply it to torch; returns it.
+    Also keeps freed memory in the process (:func:`keep_freed_memory`)."""
     global _threads
+    keep_freed_memory()
     _threads = pick_threads(setting)
     torch.set_num_threads(_threads)
     return _threads
+
+
+_ALLOCATOR_SET = False
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3  # glibc's mallopt parameters
+
+
+def keep_freed_memory() -> None:
+    """Tell glibc's malloc to reuse freed blocks instead of handing them back to the kernel.
+
+    A training step allocates and frees a dozen activation tensors of several MB; by default
+    glibc maps each one fresh (mmap above its threshold) and unmaps it on free, so every step
+    page-faults ~30 MB of zeroed pages again. Keeping them (256 MB mmap threshold and top pad,
+    1 GB trim threshold) halved the page faults and cut `map`'s CPU time ~10 %
+    (benchmarks/speed.py). Peak memory is unchanged; memory freed after a peak stays with the
+    process until it exits. No-op where the C library is not glibc."""
+    global _ALLOCATOR_SET
+    if _ALLOCATOR_SET:
+        return
+    _ALLOCATOR_SET = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    for param, value in ((_M_MMAP_THRESHOLD, 256 << 20), (_M_TOP_PAD, 256 << 20),
+                         (_M_TRIM_THRESHOLD, 1 << 30)):
+        mallopt(param, value)
 
 
 def compute_threads() -> int:
