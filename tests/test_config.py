@@ -124,3 +124,36 @@ def test_set_assignments_are_typed_and_checked():
         with_assignments(Config(), ["train.num_threads=zero"])
     with pytest.raises(ConfigError, match="section.key=value"):
         with_assignments(Config(), ["num_threads=2"])
+
+
+def _leaves(dumped: dict, prefix: str = "") -> dict:
+    """Every field of a dumped config as ``section.key: value``."""
+    out = {}
+    for key, value in dumped.items():
+        if isinstance(value, dict):
+            out |= _leaves(value, f"{prefix}{key}.")
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def test_every_default_field_is_the_preset_and_the_section_class():
+    preset = _leaves(load_config("cpu").model_dump())
+    assert preset == _leaves(Config().model_dump()) == _leaves(load_config(None).model_dump())
+    for name, field in Config.model_fields.items():
+        section = _leaves(field.annotation().model_dump(), f"{name}.")
+        assert section == {k: v for k, v in preset.items() if k.startswith(f"{name}.")}, name
+        # A section given in part keeps the defaults for every field it does not name.
+        first = next(iter(field.annotation.model_fields))
+        partial = Config(**{name: {first: getattr(Config(), name).__dict__[first]}})
+        assert _leaves(partial.model_dump()) == preset, name
+    assert len(preset) >= 150  # every leaf is compared, not an empty dict
+    given = Config(model={"hidden_dim": 32})
+    assert given.model.hidden_dim == 32 and given.model.encoding == Config().model.encoding
+
+
+def test_the_default_preset_file_sets_nothing():
+    from panomap.config import CONFIG_DIR
+
+    assert yaml.safe_load((CONFIG_DIR / "cpu.yaml").read_text()) in (None, {})
+    assert Config().mesh.resolution_m == load_config("cpu").mesh.resolution_m

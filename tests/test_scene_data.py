@@ -156,7 +156,8 @@ def test_keyframe_voxel_downsampling_keeps_one_return_per_voxel():
 
     ds = StreetDataset(num_scans=1)
     norm = bounds_from_poses(ds.poses, 80.0)
-    full = prepare_keyframe(ds[0], 0, DataConfig(min_range_m=0.5), SamplingConfig(), norm)
+    full = prepare_keyframe(ds[0], 0, DataConfig(min_range_m=0.5),
+                            SamplingConfig(keyframe_voxel_size_m=None), norm)
     thin = prepare_keyframe(ds[0], 0, DataConfig(min_range_m=0.5),
                             SamplingConfig(keyframe_voxel_size_m=0.5), norm)
     assert len(thin.xyz) < len(full.xyz) / 2

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from panomap.config import LossConfig, ModelConfig
+from panomap.config import LossConfig, ModelConfig, load_config
 from panomap.scene.checkpoint import save_scene_model
 from panomap.scene.encoding import FourierEncoding, PositionalEncoding
 from panomap.scene.losses import scene_loss
@@ -40,18 +40,20 @@ def test_every_encoding_and_activation_runs(encoding, activation):
 def test_paper_model_size():
     # Two 4x256 MLPs on 2x128 Fourier features: 531,733 fp32 numbers, 2.13 MB (the paper
     # quotes about 1.8 MB; 4 hidden layers of 256 cannot be much smaller than this).
-    nbytes = model_bytes(SceneModel(ModelConfig(), half_extent_m=100.0))
+    nbytes = model_bytes(SceneModel(load_config("paper").model, half_extent_m=100.0))
     assert 2.0e6 < nbytes < 2.3e6
 
 
 def test_loss_terms_and_off_surface_reading():
     torch.manual_seed(0)
-    m = SceneModel(ModelConfig(hidden_dim=32, semantic_hidden_dim=32, num_frequencies=16), 10.0)
+    m = SceneModel(ModelConfig(encoding="fourier", hidden_dim=32, semantic_hidden_dim=32,
+                                num_frequencies=16), 10.0)
     s = torch.rand(64, 3) * 2 - 1
     n = torch.nn.functional.normalize(torch.randn(64, 3), dim=-1)
     lab = torch.randint(1, 20, (64,), dtype=torch.uint8)
     off = torch.rand(128, 3) * 2 - 1
-    cfg = LossConfig(eikonal_points_per_iter=32)
+    cfg = LossConfig(gradient="analytic", eikonal_points_per_iter=32, surface_weight=3.0,
+                     normal_weight=1.0, off_surface_weight=0.1)
     total, terms = scene_loss(m, s, n, lab, off, cfg)
     total.backward()
     assert set(terms) == {"eik", "surf", "normal", "off", "sem"}
@@ -66,7 +68,8 @@ def test_loss_terms_and_off_surface_reading():
 
 
 def test_scene_map_roundtrip(tmp_path):
-    cfg = ModelConfig(hidden_dim=16, semantic_hidden_dim=16, num_frequencies=8)
+    cfg = ModelConfig(encoding="fourier", hidden_dim=16, semantic_hidden_dim=16,
+                      num_frequencies=8)
     norm = Normalizer(np.array([-10.0, -20.0, -5.0]), np.array([30.0, 20.0, 5.0]))
     m = SceneModel(cfg, norm.half_extent_m)
     xyz = np.random.default_rng(0).uniform(-5, 5, (100, 3)).astype(np.float32)
@@ -95,7 +98,8 @@ def test_scene_map_load_errors_name_the_file(tmp_path):
     tensorfile.save(tmp_path / SCENE_MODEL_NAME, {"format": 1}, "something-else")
     with pytest.raises(DataError, match="scene_model.safetensors: is a 'something-else' file"):
         SceneMap.load(tmp_path)
-    cfg = ModelConfig(hidden_dim=16, semantic_hidden_dim=16, num_frequencies=8)
+    cfg = ModelConfig(encoding="fourier", hidden_dim=16, semantic_hidden_dim=16,
+                      num_frequencies=8)
     norm = Normalizer(np.zeros(3), np.ones(3))
     blob = cfg.model_dump(mode="json")
     save_scene_model(tmp_path, SceneModel(cfg, 0.5), blob | {"hidden_dim": 32},

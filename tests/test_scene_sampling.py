@@ -31,7 +31,8 @@ def _pool(rng):
 
 def test_off_surface_layers_land_where_promised():
     rng = np.random.default_rng(0)
-    cfg = SamplingConfig(surface_points_per_iter=4000, near_surface_sigma_m=0.1)
+    cfg = SamplingConfig(surface_points_per_iter=4000, near_surface_sigma_m=0.1,
+                         off_surface_points_per_iter=None)  # as many as N_g
     sampler = Sampler(cfg, NORM)
     pool, _, newest = _pool(rng)
     lo, hi = NORM.unit_box(newest["xyz"].min(0), newest["xyz"].max(0))

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from panomap.config import Config, with_overrides
+from panomap.config import Config, load_config, with_overrides
 
 # vsitzmann/siren loss_functions.sdf, in its normalised units.
 SIREN_SURFACE_WEIGHT = 3e3
@@ -35,6 +35,9 @@ SIREN_ALPHA_PER_UNIT = 1e2
 SIREN_NORMAL_WEIGHT = 1e2
 SIREN_EIKONAL_WEIGHT = 5e1
 SIREN_LEARNING_RATE = 1e-4
+# The grid and mask of configs/cpu_fourier.yaml, the preset that owns them for a global MLP.
+GLOBAL_MLP_MESH = load_config("cpu_fourier").mesh.model_dump(
+    include={"resolution_m", "mask_distance_m"})
 
 
 def siren_config(base: Config, half_extent_m: float, num_keyframes: int) -> Config:
@@ -60,7 +63,7 @@ def siren_config(base: Config, half_extent_m: float, num_keyframes: int) -> Conf
                "final_iterations": max(budget - num_keyframes, 0),
                "learning_rate": SIREN_LEARNING_RATE, "export_points_voxel_m": None},
         # A global MLP's surface is decimetres off: the previous default's grid and mask.
-        mesh={"color_by": "nearest", "resolution_m": 0.2, "mask_distance_m": 0.5},
+        mesh={"color_by": "nearest", **GLOBAL_MLP_MESH},
     )
 
 

@@ -53,7 +53,7 @@ class BenchSettings:
     preset_final_iterations: int = 240
     surface_points: int = 4096  # per step, for the presets scaled to the CPU
     eval_points: int = 100_000  # samples per side of the reconstruction metrics
-    mesh_resolution_m: float | None = None  # None = the preset's (0.2 m)
+    mesh_resolution_m: float | None = None  # None = each preset's mesh.resolution_m
     tsdf_voxel_m: float = 0.1
     growth_city: str = "city"
     growth_scans: tuple[int, ...] = (100, 300, 1000)

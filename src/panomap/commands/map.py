@@ -75,7 +75,7 @@ def map_command(
     that arrived since (a larger --max-scans, or more scans in the data). One process at a time
     writes a run folder (RUN/.panomap.lock).
     """
-    from panomap.commands.tiling import check_tile_options, tiled_config
+    from panomap.commands.tiling import check_tile_options
     from panomap.errors import ConfigError
     from panomap.io import open_dataset
     from panomap.run import Run
@@ -91,7 +91,8 @@ def map_command(
                    or (max_scans is not None and not tiled_resume)):
         raise ConfigError("--resume continues a run with its own config.yaml; drop --config, "
                           "--set, --max-scans, --tiles, --overlap-m, --storage and --overwrite.")
-    cfg = None if resume else tiled_config(options.resolve(config, sets), tiles, overlap_m)
+    cfg = None if resume else options.resolve(config, sets, flags={
+        "tiles.size_m": tiles, "tiles.overlap_m": overlap_m, "data.max_scans": max_scans})
     reader = recording.options(topic, base_frame, sensor_frame, odom_topic)
     tiled = tiled_resume or (cfg is not None and cfg.tiles.size_m is not None)
     check_tile_options(tiled, workers, ray_address, storage)
@@ -118,8 +119,6 @@ def map_command(
                                   "resume.")
             run.record_data(data, sequence, dataloader, reader, odometry)
         else:
-            if max_scans is not None:
-                cfg.data.max_scans = max_scans
             run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite,
                              data_options=reader, poses=odometry or "data")
         if odometry is not None:

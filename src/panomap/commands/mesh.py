@@ -28,19 +28,13 @@ def mesh(
     """Extract the semantic mesh (marching cubes on the paper's anisotropic grid)."""
     from rich.console import Console
 
-    from panomap.config import with_overrides
     from panomap.mesh.scene_mesh import summary_table
     from panomap.run import Run
 
     run = Run.open(run_dir)
-    options_: dict = {}
-    if resolution_m is not None:
-        options_["resolution_m"] = resolution_m
-    if color_by is not None:
-        options_["color_by"] = color_by
-    if dense:
-        options_["coarse_to_fine"] = False
-    cfg = with_overrides(options.resolve(config, sets, run.config), "mesh options", mesh=options_)
+    cfg = options.resolve(config, sets, run.config, flags={
+        "mesh.resolution_m": resolution_m, "mesh.color_by": color_by,
+        "mesh.coarse_to_fine": False if dense else None})
     Console().print(summary_table(run.mesh(cfg.mesh, device=device, progress=not quiet)))
 
 

@@ -35,9 +35,18 @@ Overwrite = Annotated[bool, typer.Option(
 RunDir = Annotated[Path, typer.Argument(help="A run folder written by `panomap map`.")]
 
 
-def resolve(config: str | None, sets: list[str] | None, base=None):
-    """``--config`` (else ``base``, else the defaults) with the ``--set`` assignments applied."""
-    from panomap.config import load_config, with_assignments
+def resolve(config: str | None, sets: list[str] | None, base=None,
+            flags: dict[str, object] | None = None):
+    """``--config`` (else ``base``, else the defaults) with the ``--set`` assignments applied,
+    then ``flags``: a command's own options by the field they set (``{"mesh.resolution_m":
+    0.2}``), each validated like a ``--set``; a ``None`` value is an option not given."""
+    from panomap.config import load_config, with_assignments, with_overrides
 
     cfg = load_config(config) if config is not None or base is None else base
-    return with_assignments(cfg, sets or [])
+    cfg = with_assignments(cfg, sets or [])
+    sections: dict[str, dict[str, object]] = {}
+    for key, value in (flags or {}).items():
+        if value is not None:
+            section, _, name = key.partition(".")
+            sections.setdefault(section, {})[name] = value
+    return with_overrides(cfg, "options", **sections) if sections else cfg

@@ -10,16 +10,6 @@ from panomap.config import Config, with_overrides
 from panomap.errors import ConfigError
 
 
-def tiled_config(cfg: Config, tiles: float | None, overlap_m: float | None) -> Config:
-    """``cfg`` with ``--tiles`` / ``--overlap-m`` applied (validated like a YAML key)."""
-    values: dict = {}
-    if tiles is not None:
-        values["size_m"] = tiles
-    if overlap_m is not None:
-        values["overlap_m"] = overlap_m
-    return with_overrides(cfg, "--tiles/--overlap-m", tiles=values) if values else cfg
-
-
 def check_tile_options(tiled: bool, workers: int | None, ray_address: str | None,
                        storage: Path | None) -> None:
     if not tiled and (workers is not None or ray_address is not None or storage is not None):
@@ -42,12 +32,9 @@ def map_tiles(data: Path, sequence: str, dataloader: str | None, cfg: Config | N
     if resume:
         run = Run.open(out)
         if max_scans is not None:  # the drive grew: map its scans up to the new count
-            grown = run.config
-            grown.data.max_scans = max_scans
-            run.write_config(grown)
+            run.write_config(with_overrides(run.config, "--max-scans",
+                                            data={"max_scans": max_scans}))
     else:
-        if max_scans is not None:
-            cfg.data.max_scans = max_scans
         run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite)
     dev = str(pick_device(device or run.config.train.device))
     summary = run.train_tiles(data, sequence, dataloader, dev, resume=resume, workers=workers,

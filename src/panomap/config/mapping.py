@@ -49,29 +49,29 @@ class ModelConfig(Section):
     """The scene model: an encoding feeding an SDF MLP and a parallel semantic MLP."""
 
     encoding: Literal["fourier", "positional", "learnable_fourier", "none", "hash_grid",
-                      "sparse_grid"] = "fourier"
+                      "sparse_grid"] = "hash_grid"
     fourier_sigma: float = Field(
         8.0, gt=0.0, description="Std of B in cycles per unit of the normalised cube [-1,1]^3."
     )
     num_frequencies: int = Field(128, ge=1, description="Rows m of B.")
     positional_levels: int = Field(10, ge=1)
-    hidden_dim: int = Field(256, ge=1, description="Width of the SDF MLP.")
-    num_hidden_layers: int = Field(4, ge=1, description="Hidden layers of the SDF MLP.")
-    semantic_hidden_dim: int = Field(256, ge=1, description="Width of the semantic MLP.")
-    semantic_num_hidden_layers: int = Field(4, ge=1, description="Hidden layers, semantic MLP.")
+    hidden_dim: int = Field(64, ge=1, description="Width of the SDF MLP.")
+    num_hidden_layers: int = Field(2, ge=1, description="Hidden layers of the SDF MLP.")
+    semantic_hidden_dim: int = Field(64, ge=1, description="Width of the semantic MLP.")
+    semantic_num_hidden_layers: int = Field(2, ge=1, description="Hidden layers, semantic MLP.")
     activation: Literal["relu", "sine"] = "relu"
     num_classes: int = Field(20, ge=2)
     # Local-feature encodings (hash_grid, sparse_grid): see panomap.scene.hash_grid / sparse_grid.
     grid_levels: int = Field(10, ge=1, description="Resolution levels of the feature grid.")
     grid_coarsest_cell_m: float = Field(3.2, gt=0.0, description="Cell size of the coarsest level.")
     grid_finest_cell_m: float = Field(0.1, gt=0.0, description="Cell size of the finest level.")
-    grid_log2_table_size: int = Field(17, ge=8, le=24, description="Rows per level, log2.")
+    grid_log2_table_size: int = Field(16, ge=8, le=24, description="Rows per level, log2.")
     grid_features_per_level: int = Field(2, ge=1, description="Features per grid node.")
     grid_sparse_band_m: float = Field(
         0.3, gt=0.0, description="sparse_grid: allocate nodes this far along the normals."
     )
     save_dtype: Literal["float32", "float16"] = Field(
-        "float32", description="Precision of the saved grid features (the query map's size)."
+        "float16", description="Precision of the saved grid features (the query map's size)."
     )
 
 
@@ -79,9 +79,9 @@ class SamplingConfig(Section):
     """What one training iteration sees (see panomap.scene.sampling)."""
 
     keyframe_every: int = Field(3, ge=1, description="Every n-th scan is a keyframe.")
-    surface_points_per_iter: int = Field(140_000, ge=1, description="N_g of the paper.")
+    surface_points_per_iter: int = Field(4096, ge=1, description="N_g of the paper.")
     instance_points_per_iter: int = Field(
-        6_000, ge=0, description="n_o: of the N_g, drawn near instance classes."
+        512, ge=0, description="n_o: of the N_g, drawn near instance classes."
     )
     instance_train_ids: tuple[int, ...] = Field(
         (1, 2, 3, 4, 5, 16, 18, 19),
@@ -89,7 +89,7 @@ class SamplingConfig(Section):
     )
     instance_radius_m: float = Field(0.5, ge=0.0, description="Vicinity of an instance point.")
     off_surface_points_per_iter: int | None = Field(
-        None, ge=0, description="Off-surface points per iteration; None = as many as N_g."
+        1024, ge=0, description="Off-surface points per iteration; None = as many as N_g."
     )
     replay_old_fraction: float = Field(0.75, ge=0.0, le=1.0)
     off_surface_global: float = Field(0.55, ge=0.0, le=1.0, description="lambda_g")
@@ -101,23 +101,23 @@ class SamplingConfig(Section):
         description="sigma_h in world METRES: near-surface offsets h ~ N(0, sigma_h) per axis.",
     )
     keyframe_voxel_size_m: float | None = Field(
-        None, gt=0.0, description="Keep one return per voxel of a keyframe; None = all returns."
+        0.1, gt=0.0, description="Keep one return per voxel of a keyframe; None = all returns."
     )
     normal_knn: int = Field(16, ge=3, description="Neighbours for per-scan Open3D normals.")
     normal_radius_m: float = Field(1.0, gt=0.0, description="Max radius for normals.")
     replay_voxel_size_m: float = Field(0.2, gt=0.0)
-    replay_points_per_voxel: int = Field(4, ge=1, description="Reservoir size per voxel.")
-    replay_max_points: int = Field(2_000_000, ge=1, description="Hard cap of the replay memory.")
-    ray_near_samples: int = Field(0, ge=0, description="Ray samples near each hit (0 = off).")
-    ray_free_samples: int = Field(0, ge=0, description="Free-space ray samples per hit.")
+    replay_points_per_voxel: int = Field(2, ge=1, description="Reservoir size per voxel.")
+    replay_max_points: int = Field(1_000_000, ge=1, description="Hard cap of the replay memory.")
+    ray_near_samples: int = Field(3, ge=0, description="Ray samples near each hit (0 = off).")
+    ray_free_samples: int = Field(1, ge=0, description="Free-space ray samples per hit.")
     ray_near_sigma_m: float = Field(0.15, gt=0.0, description="Std of the near ray offsets.")
-    ray_behind_samples: int = Field(0, ge=0, description="Ray samples behind each hit.")
+    ray_behind_samples: int = Field(1, ge=0, description="Ray samples behind each hit.")
     ray_behind_m: float = Field(0.6, gt=0.0, description="How far behind the hit they reach.")
     ray_points_per_iter: int | None = Field(
         None, ge=1, description="Surface points whose rays are sampled; None = all of N_g."
     )
     ray_normal_correction: bool = Field(
-        False, description="Near targets = offset x |cos| to the normal (tangent-plane distance)."
+        True, description="Near targets = offset x |cos| to the normal (tangent-plane distance)."
     )
 
     @model_validator(mode="after")
@@ -134,23 +134,24 @@ class SamplingConfig(Section):
 class LossConfig(Section):
     """Weights of eq. (14); SDF values enter the losses in metres."""
 
-    eikonal_weight: float = Field(1.0, ge=0.0)
+    eikonal_weight: float = Field(0.1, ge=0.0)
     eikonal_points_per_iter: int | None = Field(
-        None, ge=0, description="Off-surface points that get the eikonal term; None = all."
+        1024, ge=0, description="Off-surface points that get the eikonal term; None = all."
     )
-    surface_weight: float = Field(3.0, ge=0.0, description="Per metre of |F| on the surface.")
-    normal_weight: float = Field(1.0, ge=0.0)
-    off_surface_weight: float = Field(0.1, ge=0.0)
+    surface_weight: float = Field(0.0, ge=0.0, description="Per metre of |F| on the surface.")
+    normal_weight: float = Field(0.0, ge=0.0)
+    off_surface_weight: float = Field(0.0, ge=0.0)
     off_surface_alpha_per_m: float = Field(
         50.0, gt=0.0, description="alpha of psi = exp(-alpha |F|), F in metres."
     )
     semantic_weight: float = Field(0.1, ge=0.0)
-    ray_weight: float = Field(0.0, ge=0.0, description="BCE on the ray samples (SHINE/PIN-SLAM).")
+    ray_weight: float = Field(1.0, ge=0.0, description="BCE on the ray samples (SHINE/PIN-SLAM).")
     ray_sigmoid_scale_m: float = Field(
         0.08, gt=0.0, description="s of the BCE between sigmoid(F/s) and sigmoid(target/s)."
     )
     gradient: Literal["analytic", "finite_difference"] = Field(
-        "analytic", description="SDF gradient for the eikonal/normal terms (FD: no 2nd backward)."
+        "finite_difference",
+        description="SDF gradient for the eikonal/normal terms (FD: no 2nd backward)."
     )
     finite_difference_step_m: float = Field(0.05, gt=0.0, description="Central-difference step.")
     normal_points_per_iter: int | None = Field(
@@ -159,17 +160,17 @@ class LossConfig(Section):
 
 
 class TrainConfig(Section):
-    iterations_per_keyframe: int = Field(30, ge=1, description="The paper's 'epochs'.")
+    iterations_per_keyframe: int = Field(8, ge=1, description="The paper's 'epochs'.")
     final_iterations: int = Field(
-        0, ge=0, description="Extra iterations over the whole replay memory after the stream."
+        240, ge=0, description="Extra iterations over the whole replay memory after the stream."
     )
-    learning_rate: float = Field(1e-4, gt=0.0)
+    learning_rate: float = Field(1e-2, gt=0.0)
     checkpoint_every_keyframes: int = Field(10, ge=1)
     seed: int = 0
     device: Literal["auto", "cpu", "cuda"] = "auto"
-    num_threads: int | None = Field(None, ge=1, description="torch CPU threads; None = torch's.")
+    num_threads: int | None = Field(1, ge=1, description="torch CPU threads; None = torch's.")
     export_points_voxel_m: float | None = Field(
-        None, gt=0.0, description="Map points kept in the query map: one per voxel; None = all."
+        0.25, gt=0.0, description="Map points kept in the query map: one per voxel; None = all."
     )
 
 

@@ -16,7 +16,7 @@ from panomap.config.section import Section
 class MeshConfig(Section):
     """Marching cubes on the paper's anisotropic grid (see panomap.mesh)."""
 
-    resolution_m: float = Field(0.2, gt=0.0, description="Marching-cubes cell size.")
+    resolution_m: float = Field(0.1, gt=0.0, description="Marching-cubes cell size.")
     color_by: Literal["nearest", "field", "height", "normal"] = Field(
         "nearest", description="Vertex class: nearest labelled map point, or the semantic head; "
         "or no class, coloured by height or normal (a map without labels falls back to height)."
@@ -28,7 +28,7 @@ class MeshConfig(Section):
     )
     z_pad_cells: int = Field(2, ge=0, description="Cells added below Z_min and above Z_max.")
     mask_distance_m: float | None = Field(
-        0.5, gt=0.0, description="Mesh only cells this close to a map point; None = everywhere."
+        0.2, gt=0.0, description="Mesh only cells this close to a map point; None = everywhere."
     )
     tile_cells: int = Field(128, ge=8, description="x/y tile size; bounds the memory.")
     query_chunk_points: int = Field(262_144, ge=1024)

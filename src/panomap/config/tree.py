@@ -1,13 +1,10 @@
-"""The whole config tree, ``Config``: its defaults are the default preset, ``configs/cpu.yaml``."""
+"""The whole config tree, ``Config``: each section's class defaults are the default preset."""
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
-from typing import Any
 
-import yaml
-from pydantic import model_validator
+from pydantic import Field
 
 from panomap.config import mapping as m
 from panomap.config import stages as st
@@ -15,38 +12,23 @@ from panomap.config.section import Section
 
 CONFIG_DIR = Path(__file__).parent.parent / "configs"  # the presets, beside this package
 
-DEFAULT_PRESET = "cpu"
-
-
-@lru_cache(maxsize=1)
-def _default_preset() -> dict[str, Any]:
-    return yaml.safe_load((CONFIG_DIR / f"{DEFAULT_PRESET}.yaml").read_text()) or {}
+DEFAULT_PRESET = "cpu"  # configs/cpu.yaml is empty: the preset *is* the class defaults
 
 
 class Config(Section):
-    """The whole tree. ``Config()`` is the default preset, ``configs/cpu.yaml``; a YAML file or a
-    ``--set`` lists only what differs from it."""
+    """The whole tree. ``Config()`` is the default preset (``cpu``); a YAML file or a ``--set``
+    lists only what differs from it. A section given in part keeps the defaults for the rest."""
 
-    data: m.DataConfig
-    scene: m.SceneConfig
-    model: m.ModelConfig
-    sampling: m.SamplingConfig
-    loss: m.LossConfig
-    train: m.TrainConfig
-    mesh: st.MeshConfig
-    eval: st.EvalConfig
-    instance: st.InstanceConfig
-    prior: st.PriorConfig
-    sim: st.SimConfig
-    odometry: m.OdometryConfig
-    tiles: m.TilesConfig
-
-    @model_validator(mode="before")
-    @classmethod
-    def _preset_sections(cls, values: Any) -> Any:
-        """A section not given is the default preset's (the fields the preset leaves out keep
-        the class defaults, which follow the paper)."""
-        if not isinstance(values, dict):
-            return values
-        preset = _default_preset()
-        return {**{name: preset.get(name, {}) for name in cls.model_fields}, **values}
+    data: m.DataConfig = Field(default_factory=m.DataConfig)
+    scene: m.SceneConfig = Field(default_factory=m.SceneConfig)
+    model: m.ModelConfig = Field(default_factory=m.ModelConfig)
+    sampling: m.SamplingConfig = Field(default_factory=m.SamplingConfig)
+    loss: m.LossConfig = Field(default_factory=m.LossConfig)
+    train: m.TrainConfig = Field(default_factory=m.TrainConfig)
+    mesh: st.MeshConfig = Field(default_factory=st.MeshConfig)
+    eval: st.EvalConfig = Field(default_factory=st.EvalConfig)
+    instance: st.InstanceConfig = Field(default_factory=st.InstanceConfig)
+    prior: st.PriorConfig = Field(default_factory=st.PriorConfig)
+    sim: st.SimConfig = Field(default_factory=st.SimConfig)
+    odometry: m.OdometryConfig = Field(default_factory=m.OdometryConfig)
+    tiles: m.TilesConfig = Field(default_factory=m.TilesConfig)

@@ -24,7 +24,7 @@ model:
   semantic_num_hidden_layers: 4 # class 0 never trained, which is the same thing)
   activation: sine              # model_type 'sine', w0 = 30, SIREN initialisation
 sampling:
-  ray_near_samples: 0           # cpu.yaml's ray samples are not in their code
+  ray_near_samples: 0           # the default ray samples are not in their code
   ray_free_samples: 0
   ray_behind_samples: 0
   ray_normal_correction: false

@@ -1,6 +1,7 @@
-# The previous default (until 2026-12-16): the paper's Fourier MLP made fast on a 2-core CPU. Like
-# every config file it lists what differs from configs/cpu.yaml, here every field it sets. See
-# BENCHMARKS.md "Training throughput" for what each change costs and buys. Same losses and samplers as paper.yaml; smaller batches and network, the semantic head
+# The previous default (until 2026-12-16): the paper's Fourier MLP made fast on a 2-core CPU.
+# Like every config file it lists what differs from the defaults (configs/cpu.yaml), here every
+# field it sets. See BENCHMARKS.md "Speed" for what each change costs and buys. Same losses and
+# samplers as paper.yaml; smaller batches and network, the semantic head
 # only on the surface points, the eikonal term on a subset of off-surface points, and a final
 # consolidation pass over the replay memory instead of many iterations per keyframe.
 data:
@@ -18,7 +19,7 @@ model:
   semantic_num_hidden_layers: 3
   activation: relu
 sampling:
-  ray_near_samples: 0           # no ray samples (cpu.yaml's free-space supervision)
+  ray_near_samples: 0           # no ray samples (the default free-space supervision)
   ray_free_samples: 0
   ray_behind_samples: 0
   ray_normal_correction: false

@@ -15,7 +15,7 @@ model:
   semantic_num_hidden_layers: 4
   activation: relu
 sampling:
-  ray_near_samples: 0           # no ray samples (cpu.yaml's free-space supervision)
+  ray_near_samples: 0           # no ray samples (the default free-space supervision)
   ray_free_samples: 0
   ray_behind_samples: 0
   ray_normal_correction: false
