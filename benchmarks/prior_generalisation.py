@@ -28,15 +28,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from panomap.config import Config, InstanceConfig
 from panomap.instance.evaluate import EvalSettings, score_completion
 from panomap.instance.extract import fit_box
-from panomap.instance.fit import FitSettings, fit_car
+from panomap.instance.fit import fit_car
 from panomap.instance.prior import CarPrior
 from panomap.instance.views import ViewSettings, drive_by, perturb_box, place
 from panomap.sim.cars import CAR_TYPES, HELDOUT_SEED_BASE, make_car, make_primitive_car
 
 EVAL_SEED_BASE = HELDOUT_SEED_BASE + 500_000
 TRAIN_SEED_STRIDE = 10_000  # type k trains on seeds k * stride + i
+SHIPPED = Config().instance  # the config's defaults: the fit ``panomap instances`` runs
 DEFAULT_CACHE = Path.home() / ".cache" / "panomap" / "sdf" / "family7"
 
 
@@ -61,16 +63,16 @@ def cmd_cache(args) -> None:
 
 
 def cmd_train(args) -> None:
-    from panomap.instance.prior import PriorArch
+    from panomap.config import PriorConfig
     from panomap.instance.sdf_samples import build_cache, load_cache
-    from panomap.instance.train_prior import PriorTraining, train_prior
+    from panomap.instance.train_prior import train_prior
 
     types = [t for t in CAR_TYPES if t not in args.hold_out]
     paths = build_cache(training_set(types, args.per_type), args.cache, args.samples)
-    cfg = PriorTraining(epochs=args.epochs, shapes_per_batch=8, points_per_shape=1024,
-                        decoder_lr=args.decoder_lr, latent_lr=args.latent_lr,
-                        time_limit_s=60.0 * args.time_limit_min, seed=args.seed,
-                        arch=PriorArch(latent_dim=64, hidden_dim=args.hidden_dim, num_layers=6))
+    cfg = PriorConfig(epochs=args.epochs, shapes_per_batch=8, points_per_shape=1024,
+                      decoder_learning_rate=args.decoder_lr, latent_learning_rate=args.latent_lr,
+                      time_limit_min=args.time_limit_min, seed=args.seed, latent_dim=64,
+                      hidden_dim=args.hidden_dim, num_layers=6)
     t0 = time.process_time()
     prior = train_prior(load_cache(paths), [p.stem for p in paths], args.out, cfg,
                         resume=args.resume)
@@ -89,7 +91,7 @@ def seen(car, view_cfg: ViewSettings, seed: int):
     return drive_by(car.mesh, view_cfg, yaw=yaw, xy=XY), yaw
 
 
-def complete(prior, car, view_cfg: ViewSettings, fit_cfg: FitSettings, box_error=None,
+def complete(prior, car, view_cfg: ViewSettings, fit_cfg: InstanceConfig, box_error=None,
              seed: int = 0) -> dict:
     """One car seen, boxed (from its points, or its true box with ``box_error``), completed and
     scored; with the fit's residual."""
@@ -111,19 +113,20 @@ def complete(prior, car, view_cfg: ViewSettings, fit_cfg: FitSettings, box_error
             "fit_cpu_s": round(fit_cpu_s, 2)}
 
 
-def _fit_cfg(args) -> FitSettings:
-    shipped = FitSettings()  # the config's defaults: the fit ``panomap instances`` runs
-    iterations, max_points, grid = ((shipped.iterations, shipped.max_points,
+def _fit_cfg(args) -> InstanceConfig:
+    shipped = SHIPPED
+    iterations, max_points, grid = ((shipped.fit_iterations, shipped.fit_max_points,
                                      shipped.grid_resolution) if args.shipped_fit
                                     else (args.iterations, args.max_points, 48))
-    return FitSettings(iterations=iterations, max_points=max_points,
-                       grid_resolution=grid, refine_pose=not args.no_pose,
-                       mirror=not args.no_mirror, pose_learning_rate=args.pose_lr,
-                       observed_union_m=args.union_m, adapt_steps=args.adapt_steps,
-                       adapt_learning_rate=args.adapt_lr, adapt_anchor_weight=args.anchor_weight,
-                       height_extra_m=() if args.no_height else FitSettings.height_extra_m,
-                       ground_depth_m=None if args.no_ground else FitSettings.ground_depth_m,
-                       select_by=args.select_by)
+    return InstanceConfig.model_validate(shipped.model_dump() | dict(
+        fit_iterations=iterations, fit_max_points=max_points, grid_resolution=grid,
+        fit_pose=not args.no_pose, fit_mirror=not args.no_mirror,
+        fit_pose_learning_rate=args.pose_lr, observed_union_m=args.union_m,
+        adapt_steps=args.adapt_steps, adapt_learning_rate=args.adapt_lr,
+        adapt_anchor_weight=args.anchor_weight,
+        censored_height_extra_m=() if args.no_height else shipped.censored_height_extra_m,
+        fit_ground_depth_m=None if args.no_ground else shipped.fit_ground_depth_m,
+        fit_select_by=args.select_by))
 
 
 def _mean(rows: list[dict]) -> dict:
@@ -146,7 +149,8 @@ def cmd_eval(args) -> None:
            "height": not args.no_height, "ground": not args.no_ground,
            "adapt_steps": args.adapt_steps, "union_m": args.union_m,
            "fit": {k: getattr(fit_cfg, k)
-                   for k in ("iterations", "max_points", "grid_resolution", "select_by")},
+                   for k in ("fit_iterations", "fit_max_points", "grid_resolution",
+                             "fit_select_by")},
            "by_type": by_type,
            "mean": _mean(rows), "cars": rows}
     print(json.dumps({"by_type": by_type, "mean": out["mean"]}, indent=1))
@@ -207,7 +211,7 @@ def cmd_censoring(args) -> None:
                               "box_height_m": round(float(box.size[2]), 3),
                               "top_abs_nz": round(top_band_abs_nz(view.points), 4),
                               "cut_off": top_is_censored(view.points, view.origins,
-                                                         FitSettings.top_elevation_deg)}))
+                                                         SHIPPED.sensor_top_elevation_deg)}))
 
 
 def main() -> None:
@@ -256,13 +260,13 @@ def main() -> None:
         p.add_argument("--no-ground", action="store_true",
                        help="No free space below the ground.")
         p.add_argument("--select-by", choices=("residual", "loss"),
-                       default=FitSettings.select_by,
+                       default=SHIPPED.fit_select_by,
                        help="What picks the heading ('loss': the fit before 2026-12-20).")
-        p.add_argument("--pose-lr", type=float, default=FitSettings.pose_learning_rate)
+        p.add_argument("--pose-lr", type=float, default=SHIPPED.fit_pose_learning_rate)
         p.add_argument("--adapt-steps", type=int, default=0,
                        help="Fine-tune the decoder on each car (0: off).")
-        p.add_argument("--adapt-lr", type=float, default=FitSettings.adapt_learning_rate)
-        p.add_argument("--anchor-weight", type=float, default=FitSettings.adapt_anchor_weight)
+        p.add_argument("--adapt-lr", type=float, default=SHIPPED.adapt_learning_rate)
+        p.add_argument("--anchor-weight", type=float, default=SHIPPED.adapt_anchor_weight)
         p.add_argument("--union-m", type=float, default=0.0,
                        help="Replace the completion's faces this near the points by a mesh of "
                        "the points, carving what the sensor saw through (0: off).")

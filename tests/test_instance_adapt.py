@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from panomap.instance.adapt import AdaptSettings, adapt_decoder
+from panomap.config import InstanceConfig
+from panomap.instance.adapt import adapt_decoder
 from panomap.instance.prior import CarPrior, PriorArch, SdfDecoder
 
 
@@ -25,8 +26,8 @@ def test_adaptation_fits_the_points_keeps_free_space_and_leaves_the_prior() -> N
                      rng.uniform(-0.2, 0.2, 400)], axis=1)
     origins = np.tile([0.0, -1.0, 0.0], (400, 1))
     z = np.zeros(4)
-    cfg = AdaptSettings(steps=150, learning_rate=3e-3, surface_points=400, free_points=400,
-                        anchor_points=200)
+    cfg = InstanceConfig(adapt_steps=150, adapt_learning_rate=3e-3, adapt_surface_points=400,
+                         adapt_free_points=400, adapt_anchor_points=200, adapt_anchor_weight=1.0)
     decoder = adapt_decoder(prior, z, surf, origins, cfg)
 
     def f(dec, pts) -> np.ndarray:

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from panomap.config import InstanceConfig
 from panomap.errors import DataError
 from panomap.instance.box import CarBox
 from panomap.instance.detections import read_detections
-from panomap.instance.extract import BoxLimits, fit_box
+from panomap.instance.extract import fit_box
 from panomap.instance.sdf_samples import UNIT_EXTENT
 from panomap.sim.cars import make_car
 
@@ -50,7 +51,7 @@ def test_sparse_side_grows_away_from_the_sensor() -> None:
     car, world = _world_car_points(0.0, keep_side=1.0)  # the car's left (+y) side is seen
     world = world[world[:, 1] > 2.0 + 0.7]  # a thin sliver of it, so the width is too small
     sensor = np.tile([5.0, 12.0, 1.7], (len(world), 1))  # the sensor is on the +y side
-    box = fit_box(world, sensor, ground_z=0.0, limits=BoxLimits(min_width_m=1.8))
+    box = fit_box(world, sensor, ground_z=0.0, limits=InstanceConfig(min_width_m=1.8))
     assert box.size[1] == pytest.approx(1.8)
     near_face = box.center[1] + box.size[1] / 2
     assert near_face == pytest.approx(world[:, 1].max(), abs=1e-3)  # the seen face stays put

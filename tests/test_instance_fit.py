@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 import torch
 
+from panomap.config import InstanceConfig
 from panomap.eval.metrics import reconstruction_metrics
 from panomap.instance.box import CarBox
-from panomap.instance.fit import FitSettings, fit_car, free_space_points
+from panomap.instance.fit import fit_car, free_space_points
 from panomap.instance.pipeline import resolve_prior
 from panomap.instance.prior import CarPrior
 from panomap.mesh.sample import sample_mesh_points
@@ -38,7 +39,7 @@ def test_front_back_flip_is_found_on_a_half_car(prior) -> None:
     truth = CarBox(pos + [0.0, 0.0, car.size_m[2] / 2], np.array(car.size_m), yaw)
     # The detector got the heading backwards; the fit must turn it round.
     result = fit_car(prior, truth.flipped(), world, None,
-                     FitSettings(iterations=30, max_points=1000, grid_resolution=48))
+                     InstanceConfig(fit_iterations=30, fit_max_points=1000, grid_resolution=48))
     assert result is not None and result.flipped
     # Turned round; the pose refinement may move the yaw by a little, not by degrees.
     assert np.cos(result.box.yaw - yaw) > np.cos(np.radians(3.0))
@@ -52,7 +53,8 @@ def test_free_space_points_lie_between_sensor_and_hit() -> None:
     rng = np.random.default_rng(0)
     hits = np.array([[10.0, 0.0, 1.0], [0.0, 0.3, 0.5]])
     origins = np.zeros((2, 3))
-    free = free_space_points(hits, origins, FitSettings(free_per_point=4), rng).reshape(2, 4, 3)
+    free = free_space_points(hits, origins, InstanceConfig(free_space_per_point=4), rng)
+    free = free.reshape(2, 4, 3)
     for hit, f in zip(hits, free, strict=True):
         d = np.linalg.norm(hit)
         t = np.linalg.norm(f, axis=1)
@@ -82,8 +84,8 @@ def test_pose_refinement_corrects_a_wrong_yaw_and_centre(prior) -> None:
     pts = pts[pts[:, 1] < 0.0]  # one side only
     truth = CarBox(np.array([0.0, 0.0, car.size_m[2] / 2]), np.array(car.size_m), 0.0)
     wrong = CarBox(truth.center + [0.2, -0.15, 0.0], truth.size * 1.06, np.radians(8.0))
-    cfg = FitSettings(iterations=60, max_points=800, grid_resolution=40)
-    fixed = fit_car(prior, wrong, pts, None, FitSettings(**{**vars(cfg), "refine_pose": False}))
+    cfg = InstanceConfig(fit_iterations=60, fit_max_points=800, grid_resolution=40)
+    fixed = fit_car(prior, wrong, pts, None, cfg.model_copy(update={"fit_pose": False}))
     refined = fit_car(prior, wrong, pts, None, cfg)
 
     def yaw_err(b: CarBox) -> float:  # modulo the front/back flip
@@ -109,7 +111,6 @@ def test_residual_is_the_mean_distance_to_the_surface() -> None:
 
 
 def test_the_residual_picks_the_heading_where_the_loss_picks_the_wrong_end(prior) -> None:
-    from dataclasses import replace
 
     from panomap.instance.extract import fit_box
     from panomap.instance.views import ViewSettings, drive_by, place
@@ -122,8 +123,10 @@ def test_the_residual_picks_the_heading_where_the_loss_picks_the_wrong_end(prior
     view = drive_by(car.mesh, ViewSettings(seed=0), yaw=yaw, xy=xy)
     box = fit_box(view.points, view.origins, ground_z=0.0)
     whole = sample_mesh_points(place(car.mesh, yaw, xy), 10000, seed=4)
-    cfg = FitSettings(iterations=40, max_points=800, grid_resolution=32, observed_union_m=0.0)
-    got = {sel: fit_car(prior, box, view.points, view.origins, replace(cfg, select_by=sel))
+    cfg = InstanceConfig(fit_iterations=40, fit_max_points=800, grid_resolution=32,
+                         observed_union_m=0.0)
+    got = {sel: fit_car(prior, box, view.points, view.origins,
+                        cfg.model_copy(update={"fit_select_by": sel}))
            for sel in ("loss", "residual")}
     assert got["loss"].flipped != got["residual"].flipped
     assert got["residual"].residual_m < got["loss"].residual_m

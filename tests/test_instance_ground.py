@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 import torch
 
+from panomap.config import InstanceConfig
 from panomap.eval.metrics import reconstruction_metrics
 from panomap.instance.box import CarBox
 from panomap.instance.extract import fit_box
-from panomap.instance.fit import FitSettings, fit_car
+from panomap.instance.fit import fit_car
 from panomap.instance.ground import ground_points, height_candidates, top_is_censored, with_height
 from panomap.instance.pipeline import resolve_prior
 from panomap.instance.prior import CarPrior
@@ -76,16 +75,18 @@ def test_a_truck_taller_than_the_top_beam_is_completed_closer_with_taller_boxes(
     box = fit_box(view.points, view.origins, ground_z=0.0)
     assert box.size[2] < car.size_m[2] - 0.3  # the points stop at the top beam
     whole = sample_mesh_points(place(car.mesh, yaw, xy), 10000, seed=4)
-    cfg = FitSettings(iterations=40, max_points=800, grid_resolution=32, observed_union_m=0.0)
+    cfg = InstanceConfig(fit_iterations=40, fit_max_points=800, grid_resolution=32,
+                         observed_union_m=0.0)
     error = {}
-    for extra in ((), cfg.height_extra_m):
-        got = fit_car(prior, box, view.points, view.origins, replace(cfg, height_extra_m=extra))
+    for extra in ((), cfg.censored_height_extra_m):
+        tall = cfg.model_copy(update={"censored_height_extra_m": extra})
+        got = fit_car(prior, box, view.points, view.origins, tall)
         assert got is not None
         error[extra] = reconstruction_metrics(sample_mesh_points(got.mesh, 10000), whole,
                                               0.1)["chamfer_l1_m"]
         if extra:
             assert got.box.size[2] > box.size[2] + 0.3  # a taller box won
-    assert error[cfg.height_extra_m] < error[()] - 0.02  # metres
+    assert error[cfg.censored_height_extra_m] < error[()] - 0.02  # metres
 
 
 def test_free_space_below_the_ground_lifts_a_sunk_completion(prior) -> None:
@@ -96,11 +97,12 @@ def test_free_space_below_the_ground_lifts_a_sunk_completion(prior) -> None:
     box = fit_box(view.points, view.origins, ground_z=0.0)
     # The loss picks the heading here, as when this test was written: by the residual, a fit
     # that sinks only 3 cm wins, and this test is about the ground term, not the heading.
-    cfg = FitSettings(iterations=60, max_points=1000, grid_resolution=48, observed_union_m=0.0,
-                      select_by="loss")
+    cfg = InstanceConfig(fit_iterations=60, fit_max_points=1000, grid_resolution=48,
+                         observed_union_m=0.0, fit_select_by="loss")
     bottom = {}
     for depth in (None, 0.03):
-        got = fit_car(prior, box, view.points, view.origins, replace(cfg, ground_depth_m=depth))
+        ground = cfg.model_copy(update={"fit_ground_depth_m": depth})
+        got = fit_car(prior, box, view.points, view.origins, ground)
         assert got is not None
         bottom[depth] = got.mesh.bounds[0, 2]
     assert bottom[None] < -0.05  # without it, this shape sinks into the road

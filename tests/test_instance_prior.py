@@ -5,16 +5,17 @@ from __future__ import annotations
 import pytest
 import torch
 
+from panomap.config import InstanceConfig, PriorConfig
 from panomap.errors import DataError
 from panomap.eval.metrics import reconstruction_metrics
-from panomap.instance.fit import FitSettings, fit_latent, latent_mesh
-from panomap.instance.prior import CarPrior, PriorArch, clamped_l1
+from panomap.instance.fit import fit_latent, latent_mesh
+from panomap.instance.prior import CarPrior, clamped_l1
 from panomap.instance.sdf_samples import build_cache, load_cache, normalise_mesh
-from panomap.instance.train_prior import PriorTraining, resume_path, train_prior
+from panomap.instance.train_prior import resume_path, train_prior
 from panomap.mesh.sample import sample_mesh_points
 from panomap.sim.cars import make_car
 
-ARCH = PriorArch(latent_dim=16, hidden_dim=64, num_layers=4)
+ARCH = {"latent_dim": 16, "hidden_dim": 64, "num_layers": 4}
 
 
 @pytest.fixture(scope="module")
@@ -34,15 +35,15 @@ def test_clamped_l1_saturates_at_delta() -> None:
 def test_short_trained_prior_reconstructs_a_training_car(samples, tmp_path) -> None:
     torch.set_num_threads(1)
     shapes, data, names = samples
-    cfg = PriorTraining(epochs=600, shapes_per_batch=3, points_per_shape=1024, arch=ARCH,
-                        decoder_lr=5e-3, latent_lr=1e-2)
+    cfg = PriorConfig(epochs=600, shapes_per_batch=3, points_per_shape=1024, **ARCH,
+                      decoder_learning_rate=5e-3, latent_learning_rate=1e-2)
     prior = train_prior(data, names, tmp_path / "p.safetensors", cfg, progress=False)
     hist = prior.info["loss_history"]
     assert hist[-1] < 0.2 * hist[0]
     cars = [normalise_mesh(mesh)[0] for _, mesh in shapes]
     surface = sample_mesh_points(cars[0], 1500, seed=3)
     # The latent alone: this test is about the prior, not the box's pose correction.
-    fit = FitSettings(iterations=60, learning_rate=1e-2, refine_pose=False)
+    fit = InstanceConfig(fit_iterations=60, fit_learning_rate=1e-2, fit_pose=False)
     z, _, _ = fit_latent(prior, surface, None, fit)
     mesh = latent_mesh(prior, z, 40)
     assert mesh is not None and mesh.volume > 0  # outward-facing faces
@@ -59,10 +60,10 @@ def test_short_trained_prior_reconstructs_a_training_car(samples, tmp_path) -> N
 def test_prior_round_trips_and_training_resumes(samples, tmp_path) -> None:
     _, data, names = samples
     out = tmp_path / "p.safetensors"
-    small = PriorTraining(epochs=2, shapes_per_batch=3, points_per_shape=256, arch=ARCH)
+    small = PriorConfig(epochs=2, shapes_per_batch=3, points_per_shape=256, **ARCH)
     first = train_prior(data, names, out, small, progress=False)
     assert resume_path(out).is_file()
-    more = PriorTraining(epochs=4, shapes_per_batch=3, points_per_shape=256, arch=ARCH)
+    more = PriorConfig(epochs=4, shapes_per_batch=3, points_per_shape=256, **ARCH)
     resumed = train_prior(data, names, out, more, resume=True, progress=False)
     assert resumed.info["epochs_done"] == 4
     assert resumed.info["loss_history"][:2] == first.info["loss_history"]

@@ -1,47 +1,60 @@
-"""The instance layer's settings take their defaults from the config tree and follow a run's
-config: ``FitSettings``, ``BoxLimits``, ``PriorArch`` and ``PriorTraining`` have no defaults of
-their own, ``panomap prior train`` trains what the prior section says, and the fits run on the
-run's device."""
+"""The instance layer takes its settings from the config tree and follows a run's config: the
+fits and the boxes take the instance section itself, ``PriorArch`` has no defaults of its own,
+``panomap prior train`` trains what the prior section says, and the fits run on the run's
+device. No dataclass copies a config section's fields."""
 
 from __future__ import annotations
 
-from dataclasses import fields
+import ast
+from pathlib import Path
 
 import pytest
 import torch
 
+import panomap
 from panomap.cli import main
 from panomap.config import Config, with_assignments
-from panomap.instance.extract import BoxLimits
-from panomap.instance.fit import CONFIG_FIELDS, FitSettings
 from panomap.instance.prior import PriorArch
-from panomap.instance.train_prior import PriorTraining
 
 
 def test_the_defaults_are_the_configs():
     cfg = Config()
-    assert {f.name for f in fields(FitSettings)} == set(CONFIG_FIELDS)
-    assert FitSettings() == FitSettings.from_config(cfg.instance)
-    assert FitSettings().iterations == cfg.instance.fit_iterations
-    assert FitSettings().max_points == cfg.instance.fit_max_points
-    assert BoxLimits() == BoxLimits.from_config(cfg.instance)
     assert PriorArch() == PriorArch.from_config(cfg.prior)
     assert PriorArch().hidden_dim == cfg.prior.hidden_dim
-    assert PriorTraining() == PriorTraining.from_config(cfg.prior)
-    assert PriorTraining().epochs == cfg.prior.epochs
+
+
+def _dataclass_fields(tree: ast.Module) -> dict[str, set[str]]:
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ClassDef) and any(
+                "dataclass" in ast.unparse(d) for d in node.decorator_list):
+            out[node.name] = {s.target.id for s in node.body
+                              if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)}
+    return out
+
+
+def test_no_dataclass_copies_a_config_section():
+    sections = {name: set(field.annotation.model_fields)
+                for name, field in Config.model_fields.items()}
+    copies = []
+    for path in Path(panomap.__file__).parent.rglob("*.py"):
+        for cls, names in _dataclass_fields(ast.parse(path.read_text())).items():
+            for section, fields in sections.items():
+                shared = names & fields
+                # PriorArch is the saved prior's architecture, read back from the prior file;
+                # TileGrid is the geometry of one map's tiles, recorded in its tiles.json.
+                if len(shared) >= 3 and cls not in ("PriorArch", "TileGrid"):
+                    copies.append(f"{path.name}:{cls} repeats {section}.{sorted(shared)}")
+    assert not copies, copies
+    from panomap.instance import extract, fit
+
+    assert not hasattr(fit, "FitSettings") and not hasattr(extract, "BoxLimits")
 
 
 def test_a_changed_config_reaches_the_settings():
-    cfg = with_assignments(Config(), [
-        "instance.fit_iterations=7", "instance.fit_pose=false", "instance.fit_scale_sigma=0.05",
-        "instance.min_width_m=1.9", "prior.hidden_dim=96", "prior.latent_dim=16",
-        "prior.epochs=3", "prior.time_limit_min=2", "prior.decoder_learning_rate=0.01"])
-    fit = FitSettings.from_config(cfg.instance)
-    assert (fit.iterations, fit.refine_pose, fit.scale_sigma) == (7, False, 0.05)
-    assert BoxLimits.from_config(cfg.instance).min_width_m == 1.9
-    training = PriorTraining.from_config(cfg.prior)
-    assert (training.epochs, training.time_limit_s, training.decoder_lr) == (3, 120.0, 0.01)
-    assert (training.arch.hidden_dim, training.arch.latent_dim) == (96, 16)
+    cfg = with_assignments(Config(), ["prior.hidden_dim=96", "prior.latent_dim=16"])
+    arch = PriorArch.from_config(cfg.prior)
+    assert (arch.hidden_dim, arch.latent_dim) == (96, 16)
 
 
 def test_prior_train_follows_the_config(tmp_path, monkeypatch):
@@ -66,7 +79,7 @@ def test_prior_train_follows_the_config(tmp_path, monkeypatch):
               "--set", "prior.latent_sigma=50"])
     training = seen["training"]
     assert seen["shapes"] == 4 and training.epochs == 5
-    assert (training.arch.hidden_dim, training.arch.latent_sigma) == (72, 50.0)
+    assert (training.hidden_dim, training.latent_sigma) == (72, 50.0)
 
 
 def test_instances_get_the_runs_config_and_device(tmp_path, monkeypatch):

@@ -52,7 +52,7 @@ def prior_train(
     from panomap.errors import ConfigError
     from panomap.instance.sdf_samples import build_cache, load_cache
     from panomap.instance.shapes import training_shapes
-    from panomap.instance.train_prior import PriorTraining, train_prior
+    from panomap.instance.train_prior import train_prior
 
     cfg = options.resolve(config, sets)
     p = cfg.prior
@@ -65,8 +65,7 @@ def prior_train(
     if len(paths) < 2:
         raise ConfigError(f"{cars}: gave {len(paths)} shape(s); the prior needs at least two.")
     data = load_cache(paths)
-    training = PriorTraining.from_config(p)
-    prior = train_prior(data, [q.stem for q in paths], out, training, resume=resume)
+    prior = train_prior(data, [q.stem for q in paths], out, p, resume=resume)
     hist = prior.info["loss_history"]
     table = Table(title="category prior")
     for key, value in [

@@ -105,6 +105,16 @@ class InstanceConfig(Section):
     adapt_anchor_weight: float = Field(
         0.3, ge=0.0, description="Weight holding the adapted SDF to the prior's away from the "
         "points.")
+    adapt_surface_points: int = Field(1500, ge=1, description="Observed points per adaptation "
+                                      "step (their mirror images come on top).")
+    adapt_free_points: int = Field(1500, ge=1, description="Free-space samples per step.")
+    adapt_anchor_points: int = Field(1500, ge=1, description="Prior-anchor samples per step.")
+    adapt_free_weight: float = Field(1.0, ge=0.0, description="Weight of the free-space hinge.")
+    adapt_anchor_clear: float = Field(
+        0.04, gt=0.0, description="Anchors lie this far (unit-cube units, ~0.2 m on a 4.5 m "
+        "car) from any observed point.")
+    adapt_free_range: tuple[float, float] = Field(
+        (0.02, 0.3), description="Free-space samples' unit-cube distances before each hit.")
 
 
 class PriorConfig(Section):

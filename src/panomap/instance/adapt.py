@@ -20,37 +20,23 @@ Only the decoder's weights change, for this car; the shipped prior is untouched.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
 
 import numpy as np
 import torch
 
+from panomap.config import InstanceConfig
 from panomap.instance.prior import CarPrior, SdfDecoder, clamped_l1
 
 MIRROR = np.array([1.0, -1.0, 1.0])
 
 
-@dataclass
-class AdaptSettings:
-    steps: int = 0  # Adam steps on the decoder's weights; 0 = no adaptation
-    learning_rate: float = 1e-4
-    surface_points: int = 1500  # observed points per step (their mirror images come on top)
-    free_points: int = 1500  # free-space samples per step
-    anchor_points: int = 1500  # prior-anchor samples per step
-    free_weight: float = 1.0
-    anchor_weight: float = 1.0
-    anchor_clear: float = 0.04  # unit-cube units (~0.2 m on a 4.5 m car) from any observation
-    free_range: tuple[float, float] = (0.02, 0.3)  # unit-cube distances before each hit
-    seed: int = 0
-
-
-def free_samples(surf: np.ndarray, origins: np.ndarray, cfg: AdaptSettings,
+def free_samples(surf: np.ndarray, origins: np.ndarray, cfg: InstanceConfig,
                  rng: np.random.Generator) -> np.ndarray:
     """Points on each hit's ray in front of it (canonical units), kept inside the cube."""
     rays = surf - origins
     dist = np.linalg.norm(rays, axis=1, keepdims=True)
     dirs = rays / np.maximum(dist, 1e-9)
-    u = rng.uniform(*cfg.free_range, size=(len(surf), 1))
+    u = rng.uniform(*cfg.adapt_free_range, size=(len(surf), 1))
     u = np.minimum(u, dist - 1e-3)
     pts = surf - u * dirs
     return pts[np.all(np.abs(pts) < 0.5, axis=1)]
@@ -77,7 +63,7 @@ def anchor_samples(prior: CarPrior, z: np.ndarray, observed: np.ndarray, count: 
 
 
 def adapt_decoder(prior: CarPrior, z: np.ndarray, surf: np.ndarray, origins: np.ndarray | None,
-                  cfg: AdaptSettings) -> SdfDecoder:
+                  cfg: InstanceConfig) -> SdfDecoder:
     """A copy of the decoder fine-tuned on one car: ``surf`` are its points and ``origins`` their
     sensor positions (None: no free-space term), both in the corrected canonical cube."""
     rng = np.random.default_rng(cfg.seed)
@@ -85,11 +71,12 @@ def adapt_decoder(prior: CarPrior, z: np.ndarray, surf: np.ndarray, origins: np.
     surf = np.asarray(surf, dtype=np.float64)
     both = np.concatenate([surf, surf * MIRROR])
     free = None
-    if origins is not None and cfg.free_weight > 0:
+    if origins is not None and cfg.adapt_free_weight > 0:
         f1 = free_samples(surf, np.asarray(origins, dtype=np.float64), cfg, rng)
         free = torch.as_tensor(np.concatenate([f1, f1 * MIRROR]), dtype=torch.float32,
                                device=dev)
-    anchor, target = anchor_samples(prior, z, both, cfg.anchor_points * 4, cfg.anchor_clear, rng)
+    anchor, target = anchor_samples(prior, z, both, cfg.adapt_anchor_points * 4,
+                                    cfg.adapt_anchor_clear, rng)
     anchor_t, target_t = torch.from_numpy(anchor).to(dev), torch.from_numpy(target).to(dev)
     surf_t = torch.as_tensor(both, dtype=torch.float32, device=dev)
     decoder = copy.deepcopy(prior.decoder).train()
@@ -98,23 +85,24 @@ def adapt_decoder(prior: CarPrior, z: np.ndarray, surf: np.ndarray, origins: np.
     zt = torch.as_tensor(z, dtype=torch.float32, device=dev)[None]
     delta = prior.arch.clamp_delta
     gen = torch.Generator().manual_seed(cfg.seed)
-    opt = torch.optim.Adam(decoder.parameters(), lr=cfg.learning_rate)
+    opt = torch.optim.Adam(decoder.parameters(), lr=cfg.adapt_learning_rate)
 
     def pick(t: torch.Tensor, n: int) -> torch.Tensor:
         return t if len(t) <= n else t[torch.randint(len(t), (n,), generator=gen).to(dev)]
 
-    for _ in range(cfg.steps):
-        s = pick(surf_t, 2 * cfg.surface_points)
+    for _ in range(cfg.adapt_steps):
+        s = pick(surf_t, 2 * cfg.adapt_surface_points)
         loss = clamped_l1(decoder(zt.expand(len(s), -1), s), torch.zeros(len(s), device=dev),
                           delta).mean()
         if free is not None and len(free):
-            fr = pick(free, cfg.free_points)
-            loss = loss + cfg.free_weight * torch.relu(-decoder(zt.expand(len(fr), -1), fr)).mean()
-        if len(anchor_t) and cfg.anchor_weight > 0:
-            ids = torch.randint(len(anchor_t), (min(len(anchor_t), cfg.anchor_points),),
+            fr = pick(free, cfg.adapt_free_points)
+            hinge = torch.relu(-decoder(zt.expand(len(fr), -1), fr)).mean()
+            loss = loss + cfg.adapt_free_weight * hinge
+        if len(anchor_t) and cfg.adapt_anchor_weight > 0:
+            ids = torch.randint(len(anchor_t), (min(len(anchor_t), cfg.adapt_anchor_points),),
                                 generator=gen).to(dev)
             pred = decoder(zt.expand(len(ids), -1), anchor_t[ids])
-            loss = loss + cfg.anchor_weight * clamped_l1(pred, target_t[ids], delta).mean()
+            loss = loss + cfg.adapt_anchor_weight * clamped_l1(pred, target_t[ids], delta).mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

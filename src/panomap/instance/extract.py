@@ -11,33 +11,16 @@ Boxes from a detector can be read instead (:mod:`panomap.instance.detections`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from panomap.config import Config, InstanceConfig
+from panomap.config import InstanceConfig
 from panomap.instance.box import CarBox
 
 CAR_RAW = 10
 # road, parking, sidewalk, other-ground, lane-marking, terrain
 GROUND_RAW = (40, 44, 48, 49, 60, 72)
-
-
-_DEFAULTS = Config().instance  # the config tree is the one source of the defaults
-
-
-@dataclass(frozen=True)
-class BoxLimits:
-    """The smallest box a car gets, and where its ground is looked for (config: instance)."""
-
-    min_length_m: float = _DEFAULTS.min_length_m
-    min_width_m: float = _DEFAULTS.min_width_m
-    min_height_m: float = _DEFAULTS.min_height_m
-    ground_radius_m: float = _DEFAULTS.ground_radius_m
-
-    @classmethod
-    def from_config(cls, cfg: InstanceConfig) -> BoxLimits:
-        return cls(**{f.name: getattr(cfg, f.name) for f in fields(cls)})
 
 
 @dataclass
@@ -109,8 +92,10 @@ def _grow(lo: float, hi: float, minimum: float, sensor: float) -> tuple[float, f
 
 
 def fit_box(points: np.ndarray, origins: np.ndarray, ground_z: float | None,
-            limits: BoxLimits = BoxLimits()) -> CarBox:
-    """An oriented box around a car's world points (see the module docstring)."""
+            limits: InstanceConfig | None = None) -> CarBox:
+    """An oriented box around a car's world points (see the module docstring); its smallest
+    size is ``limits``' (the instance section; None = the defaults)."""
+    limits = limits or InstanceConfig()
     yaw = footprint_yaw(points[:, :2])
     c, s = np.cos(yaw), np.sin(yaw)
     axes = np.array([[c, s], [-s, c]])  # rows: forward, left
@@ -134,9 +119,11 @@ def ground_height(ground: np.ndarray, xy: np.ndarray, radius_m: float) -> float 
 
 
 def extract_instances(dataset, min_points: int = 100, keyframe_every: int = 3,
-                      limits: BoxLimits = BoxLimits(), max_scans: int | None = None,
+                      limits: InstanceConfig | None = None, max_scans: int | None = None,
                       progress: bool = True) -> tuple[list[CarObservation], dict[int, int]]:
-    """Cars with at least ``min_points`` points, boxed; and {instance id: points} of skipped."""
+    """Cars with at least ``min_points`` points, boxed; and {instance id: points} of skipped.
+    ``limits`` is the instance section (smallest box, ground radius; None = the defaults)."""
+    limits = limits or InstanceConfig()
     obs, ground = accumulate_cars(dataset, keyframe_every, max_scans, progress)
     kept, skipped = [], {}
     for iid, car in obs.items():

@@ -27,81 +27,18 @@ the scene's own geometry above a stated threshold instead of pasting a car that 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal
 
 import numpy as np
 import torch
 
-from panomap.config import Config, InstanceConfig
-from panomap.instance.adapt import AdaptSettings, adapt_decoder
+from panomap.config import InstanceConfig
+from panomap.instance.adapt import adapt_decoder
 from panomap.instance.box import CarBox
 from panomap.instance.ground import ground_points, height_candidates
 from panomap.instance.pose import PoseCorrection, canonical, pose_penalty
 from panomap.instance.prior import CarPrior, clamped_l1, latent_penalty
 from panomap.instance.union import union_mesh
 from panomap.mesh.unit_cube import mesh_unit_cube
-
-# FitSettings field <- the config's instance field. The config tree is the one source of the
-# defaults (``FitSettings()`` is ``Config().instance``); ``from_config`` reads a run's section.
-CONFIG_FIELDS = {
-    "iterations": "fit_iterations", "learning_rate": "fit_learning_rate",
-    "max_points": "fit_max_points", "free_space": "free_space",
-    "free_per_point": "free_space_per_point", "free_range_m": "free_space_range_m",
-    "free_weight": "free_space_weight", "grid_resolution": "grid_resolution", "seed": "seed",
-    "refine_pose": "fit_pose", "pose_learning_rate": "fit_pose_learning_rate",
-    "pose_weight": "fit_pose_weight", "yaw_sigma_rad": "fit_yaw_sigma_rad",
-    "shift_sigma_m": "fit_shift_sigma_m", "scale_sigma": "fit_scale_sigma",
-    "mirror": "fit_mirror", "observed_union_m": "observed_union_m",
-    "dense_points": "observed_points", "adapt_steps": "adapt_steps",
-    "adapt_learning_rate": "adapt_learning_rate", "adapt_anchor_weight": "adapt_anchor_weight",
-    "top_elevation_deg": "sensor_top_elevation_deg", "height_extra_m": "censored_height_extra_m",
-    "ground_depth_m": "fit_ground_depth_m", "select_by": "fit_select_by",
-}
-_DEFAULTS = Config().instance
-
-
-def _default(name: str):
-    return getattr(_DEFAULTS, CONFIG_FIELDS[name])
-
-
-@dataclass
-class FitSettings:
-    """How one car is fitted; see the instance section of the config for what each field does."""
-
-    iterations: int = _default("iterations")
-    learning_rate: float = _default("learning_rate")
-    max_points: int = _default("max_points")  # observed points used per car (random subset)
-    free_space: bool = _default("free_space")
-    free_per_point: int = _default("free_per_point")
-    free_range_m: tuple[float, float] = _default("free_range_m")  # before the hit, on the ray
-    free_weight: float = _default("free_weight")
-    grid_resolution: int = _default("grid_resolution")
-    seed: int = _default("seed")
-    refine_pose: bool = _default("refine_pose")  # optimise a PoseCorrection jointly with z
-    pose_learning_rate: float = _default("pose_learning_rate")
-    pose_weight: float = _default("pose_weight")
-    # The penalty's standard deviations: a detector's typical yaw, centre and size error.
-    yaw_sigma_rad: float = _default("yaw_sigma_rad")
-    shift_sigma_m: float = _default("shift_sigma_m")
-    scale_sigma: float = _default("scale_sigma")
-    mirror: bool = _default("mirror")  # cars are left-right symmetric: mirror images are surface
-    # The completion's faces this near the points give way to a mesh of them (union.py).
-    observed_union_m: float = _default("observed_union_m")
-    dense_points: int = _default("dense_points")  # points the union and the adaptation use
-    # After the latent fit, fine-tune a copy of the decoder on this car's points (adapt.py).
-    adapt_steps: int = _default("adapt_steps")
-    adapt_learning_rate: float = _default("adapt_learning_rate")
-    adapt_anchor_weight: float = _default("adapt_anchor_weight")
-    # A box cut off at the sensor's top beam is also fitted taller by these (ground.py).
-    top_elevation_deg: float = _default("top_elevation_deg")
-    height_extra_m: tuple[float, ...] = _default("height_extra_m")
-    ground_depth_m: float | None = _default("ground_depth_m")  # free space below the floor
-    # Which heading wins: the lower residual in metres, or the lower fit loss (heights: the loss).
-    select_by: Literal["residual", "loss"] = _default("select_by")
-
-    @classmethod
-    def from_config(cls, cfg: InstanceConfig) -> FitSettings:
-        return cls(**{name: getattr(cfg, key) for name, key in CONFIG_FIELDS.items()})
 
 
 @dataclass
@@ -114,20 +51,20 @@ class FitResult:
     residual_m: float = float("nan")  # mean distance of the observed points to ``mesh``
 
 
-def free_space_points(pts: np.ndarray, origins: np.ndarray, cfg: FitSettings,
+def free_space_points(pts: np.ndarray, origins: np.ndarray, cfg: InstanceConfig,
                       rng: np.random.Generator) -> np.ndarray:
     """World points on each hit's sensor ray, ``free_range_m`` in front of the hit."""
     rays = pts - origins
     rng_m = np.linalg.norm(rays, axis=1, keepdims=True)
     dirs = rays / np.maximum(rng_m, 1e-9)
-    k = cfg.free_per_point
-    u = rng.uniform(*cfg.free_range_m, size=(len(pts), k))
+    k = cfg.free_space_per_point
+    u = rng.uniform(*cfg.free_space_range_m, size=(len(pts), k))
     u = np.minimum(u, rng_m - 0.05)  # never behind the sensor
     return (pts[:, None, :] - u[..., None] * dirs[:, None, :]).reshape(-1, 3)
 
 
 def _loss(prior: CarPrior, z: torch.Tensor, surf: torch.Tensor, free: torch.Tensor | None,
-          cfg: FitSettings) -> torch.Tensor:
+          cfg: InstanceConfig) -> torch.Tensor:
     """Per-code objective for (K, D) codes: mean |f| on the surface, hinge in free space, prior."""
     arch = prior.arch
     K = z.shape[0]
@@ -137,11 +74,11 @@ def _loss(prior: CarPrior, z: torch.Tensor, surf: torch.Tensor, free: torch.Tens
     if free is not None and len(free):
         fpred = prior.decoder(z[:, None, :].expand(-1, len(free), -1).reshape(-1, z.shape[1]),
                               free.repeat(K, 1)).reshape(K, -1)
-        loss = loss + cfg.free_weight * torch.relu(-fpred).mean(dim=1)
+        loss = loss + cfg.free_space_weight * torch.relu(-fpred).mean(dim=1)
     return loss + latent_penalty(z, arch.latent_sigma)
 
 
-def _best_training_code(prior: CarPrior, surf, free, cfg: FitSettings) -> torch.Tensor:
+def _best_training_code(prior: CarPrior, surf, free, cfg: InstanceConfig) -> torch.Tensor:
     """The training latent with the lowest loss on these points (a good start for Adam)."""
     with torch.no_grad():
         sub = surf[: min(len(surf), 256)]  # the points are already in random order
@@ -152,9 +89,9 @@ def _best_training_code(prior: CarPrior, surf, free, cfg: FitSettings) -> torch.
 
 
 def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
-               cfg: FitSettings, unit_scale: float = 0.2
+               cfg: InstanceConfig, unit_scale: float = 0.2
                ) -> tuple[np.ndarray, float, PoseCorrection]:
-    """MAP latent (and pose correction, if ``cfg.refine_pose``) for unit-cube surface points and
+    """MAP latent (and pose correction, if ``cfg.fit_pose``) for unit-cube surface points and
     free-space points; returns (z, loss, correction). ``unit_scale`` (unit-cube units per metre)
     converts the shift penalty's metres. Runs on the prior's device."""
     dev = prior.latents.device
@@ -165,29 +102,29 @@ def fit_latent(prior: CarPrior, surf: np.ndarray, free: np.ndarray | None,
     flags = [p.requires_grad for p in params]
     for p in params:
         p.requires_grad_(False)
-    pose = torch.nn.Parameter(torch.zeros(5, device=dev), requires_grad=cfg.refine_pose)
+    pose = torch.nn.Parameter(torch.zeros(5, device=dev), requires_grad=cfg.fit_pose)
     mirror = torch.tensor([1.0, -1.0, 1.0], device=dev)
 
     def objective(z: torch.Tensor) -> torch.Tensor:
-        s_pts = canonical(surf_t, pose) if cfg.refine_pose else surf_t
-        if cfg.mirror:  # mirrored in the corrected frame, so the pose finds the symmetry plane
+        s_pts = canonical(surf_t, pose) if cfg.fit_pose else surf_t
+        if cfg.fit_mirror:  # mirrored in the corrected frame, so the pose finds the symmetry plane
             s_pts = torch.cat([s_pts, s_pts * mirror])
         f_pts = free_t
-        if free_t is not None and cfg.refine_pose:
+        if free_t is not None and cfg.fit_pose:
             f_pts = canonical(free_t, pose)
         loss = _loss(prior, z, s_pts, f_pts, cfg).sum()
-        if cfg.refine_pose:
-            loss = loss + pose_penalty(pose, unit_scale, cfg.pose_weight,
-                                       (cfg.yaw_sigma_rad, cfg.shift_sigma_m, cfg.scale_sigma))
+        if cfg.fit_pose:
+            sigmas = (cfg.fit_yaw_sigma_rad, cfg.fit_shift_sigma_m, cfg.fit_scale_sigma)
+            loss = loss + pose_penalty(pose, unit_scale, cfg.fit_pose_weight, sigmas)
         return loss
 
     try:
         z = torch.nn.Parameter(_best_training_code(prior, surf_t, free_t, cfg)[None])
-        groups = [{"params": [z], "lr": cfg.learning_rate}]
-        if cfg.refine_pose:
-            groups.append({"params": [pose], "lr": cfg.pose_learning_rate})
+        groups = [{"params": [z], "lr": cfg.fit_learning_rate}]
+        if cfg.fit_pose:
+            groups.append({"params": [pose], "lr": cfg.fit_pose_learning_rate})
         opt = torch.optim.Adam(groups)
-        for _ in range(cfg.iterations):
+        for _ in range(cfg.fit_iterations):
             loss = objective(z)
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -222,14 +159,14 @@ def latent_mesh(prior: CarPrior, z: np.ndarray, resolution: int = 64, decoder=No
 
 
 def _fit_box(prior: CarPrior, b: CarBox, flipped: bool, pts: np.ndarray,
-             free_world: np.ndarray | None, cfg: FitSettings) -> FitResult | None:
+             free_world: np.ndarray | None, cfg: InstanceConfig) -> FitResult | None:
     """The latent and pose fit in one candidate box, meshed in the world with its residual."""
     free = None
     if free_world is not None:
         free = b.to_unit(free_world)
         free = free[np.all(np.abs(free) < 0.5, axis=1)]
-    if cfg.ground_depth_m is not None:
-        below = b.to_unit(ground_points(b, cfg.ground_depth_m))
+    if cfg.fit_ground_depth_m is not None:
+        below = b.to_unit(ground_points(b, cfg.fit_ground_depth_m))
         free = below if free is None else np.concatenate([free, below])
     z, loss, correction = fit_latent(prior, b.to_unit(pts), free, cfg, b.unit_scale)
     corrected = correction.apply(b)
@@ -243,16 +180,17 @@ def _fit_box(prior: CarPrior, b: CarBox, flipped: bool, pts: np.ndarray,
 
 
 def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray | None,
-            cfg: FitSettings) -> FitResult | None:
+            cfg: InstanceConfig) -> FitResult | None:
     """Complete one car from its world points (and their sensor origins); None if no surface."""
     rng = np.random.default_rng(cfg.seed)
     all_pts = np.asarray(pts, dtype=np.float64)
-    keep = rng.choice(len(pts), size=min(len(pts), cfg.max_points), replace=False)
+    keep = rng.choice(len(pts), size=min(len(pts), cfg.fit_max_points), replace=False)
     pts = all_pts[keep]
     free_world = None
     if cfg.free_space and origins is not None:
         free_world = free_space_points(pts, np.asarray(origins, dtype=np.float64)[keep], cfg, rng)
-    boxes = height_candidates(box, all_pts, origins, cfg.top_elevation_deg, cfg.height_extra_m)
+    boxes = height_candidates(box, all_pts, origins, cfg.sensor_top_elevation_deg,
+                              cfg.censored_height_extra_m)
     best = None
     for tall in boxes:
         fits = [f for f in (_fit_box(prior, b, flipped, pts, free_world, cfg)
@@ -262,20 +200,18 @@ def fit_car(prior: CarPrior, box: CarBox, pts: np.ndarray, origins: np.ndarray |
             continue
         # The heading by the points (residual or loss); the height by the loss, whose prior
         # term decides where the points cannot: the extra height is where nothing was seen.
-        fit = min(fits, key=lambda f: f.residual_m if cfg.select_by == "residual" else f.loss)
+        fit = min(fits, key=lambda f: f.residual_m if cfg.fit_select_by == "residual" else f.loss)
         if best is None or fit.loss < best.loss:
             best = fit
     if best is None:
         return None
     mesh, z, b = best.mesh, best.latent, best.box
     if cfg.adapt_steps > 0 or cfg.observed_union_m > 0:
-        dense = rng.choice(len(all_pts), size=min(len(all_pts), cfg.dense_points), replace=False)
+        dense = rng.choice(len(all_pts), size=min(len(all_pts), cfg.observed_points), replace=False)
         dense_pts = all_pts[dense]
     if cfg.adapt_steps > 0:  # b is the corrected box: b.to_unit gives canonical coordinates
         org = None if origins is None else b.to_unit(np.asarray(origins, np.float64)[dense])
-        adapt = AdaptSettings(steps=cfg.adapt_steps, learning_rate=cfg.adapt_learning_rate,
-                              anchor_weight=cfg.adapt_anchor_weight, seed=cfg.seed)
-        decoder = adapt_decoder(prior, z, b.to_unit(dense_pts), org, adapt)
+        decoder = adapt_decoder(prior, z, b.to_unit(dense_pts), org, cfg)
         adapted = latent_mesh(prior, z, cfg.grid_resolution, decoder)
         if adapted is not None:
             adapted.vertices = b.from_unit(adapted.vertices)

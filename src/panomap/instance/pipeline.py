@@ -22,8 +22,8 @@ import numpy as np
 
 from panomap.config import InstanceConfig
 from panomap.errors import DataError
-from panomap.instance.extract import BoxLimits, CarObservation, extract_instances
-from panomap.instance.fit import FitSettings, fit_car
+from panomap.instance.extract import CarObservation, extract_instances
+from panomap.instance.fit import fit_car
 from panomap.instance.panoptic import CAR_TRAIN_ID, face_labels, merge_cars, write_panoptic_ply
 from panomap.io.atomic import atomic_write, atomic_write_text
 
@@ -84,7 +84,6 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
     the threshold and the scene's own geometry stays."""
     from tqdm import tqdm
 
-    settings = FitSettings.from_config(cfg)
     records, items, failed = [], [], []
     (out_dir / "observed").mkdir(parents=True, exist_ok=True)
     for car in tqdm(cars, desc="cars", unit="car", disable=not progress):
@@ -92,7 +91,7 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
                      lambda tmp, car=car: np.savez_compressed(
                          tmp, points=car.points.astype(np.float32),
                          origins=car.origins.astype(np.float32)), ".npz")
-        result = fit_car(prior, car.box, car.points, car.origins, settings)
+        result = fit_car(prior, car.box, car.points, car.origins, cfg)
         if result is None:
             failed.append(car.instance_id)
             continue
@@ -121,7 +120,7 @@ def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: i
     prior = CarPrior.load(prior_path, device)
     if cars is None:
         cars, skipped = extract_instances(dataset, cfg.min_points, keyframe_every,
-                                          BoxLimits.from_config(cfg), progress=progress)
+                                          cfg, progress=progress)
     else:
         skipped = {c.instance_id: len(c.points) for c in cars if len(c.points) < cfg.min_points}
         cars = [c for c in cars if len(c.points) >= cfg.min_points]

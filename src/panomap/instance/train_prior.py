@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from panomap.config import Config, PriorConfig
+from panomap.config import PriorConfig
 from panomap.errors import ConfigError, DataError
 from panomap.instance.prior import CarPrior, PriorArch, SdfDecoder, clamped_l1, latent_penalty
 from panomap.io import tensorfile
@@ -25,40 +24,8 @@ from panomap.io import tensorfile
 RESUME_KIND = "panomap-prior-resume-2"
 
 
-# The config tree is the one source of the defaults (``PriorTraining()`` is ``Config().prior``);
-# ``from_config`` reads a given section. These fields are named otherwise there:
-_CONFIG_NAMES = {"decoder_lr": "decoder_learning_rate", "latent_lr": "latent_learning_rate"}
-_DEFAULTS = Config().prior
-
-
-def _default(name: str):
-    return getattr(_DEFAULTS, _CONFIG_NAMES.get(name, name))
-
-
 def _time_limit_s(cfg: PriorConfig) -> float | None:
     return None if cfg.time_limit_min is None else 60.0 * cfg.time_limit_min
-
-
-@dataclass
-class PriorTraining:
-    epochs: int = _default("epochs")
-    shapes_per_batch: int = _default("shapes_per_batch")
-    points_per_shape: int = _default("points_per_shape")
-    decoder_lr: float = _default("decoder_lr")
-    latent_lr: float = _default("latent_lr")
-    final_lr_fraction: float = _default("final_lr_fraction")
-    latent_init_std: float = _default("latent_init_std")
-    seed: int = _default("seed")
-    # Stop (with a checkpoint) after this much training time.
-    time_limit_s: float | None = _time_limit_s(_DEFAULTS)
-    checkpoint_every_s: float = _default("checkpoint_every_s")
-    arch: PriorArch = field(default_factory=PriorArch)
-
-    @classmethod
-    def from_config(cls, cfg: PriorConfig) -> PriorTraining:
-        plain = {f.name: getattr(cfg, _CONFIG_NAMES.get(f.name, f.name)) for f in fields(cls)
-                 if f.name not in ("time_limit_s", "arch")}
-        return cls(**plain, time_limit_s=_time_limit_s(cfg), arch=PriorArch.from_config(cfg))
 
 
 def resume_path(out: Path) -> Path:
@@ -66,22 +33,23 @@ def resume_path(out: Path) -> Path:
     return Path(out).with_name(Path(out).stem + ".resume.safetensors")
 
 
-def _progress(epoch: int, elapsed_s: float, cfg: PriorTraining) -> float:
+def _progress(epoch: int, elapsed_s: float, cfg: PriorConfig) -> float:
     """Fraction of the run done: by epochs, or by time when a time limit is set (whichever leads).
 
     The learning rate decays over this fraction, so a time-limited run still ends annealed.
     """
     t = epoch / max(cfg.epochs, 1)
-    if cfg.time_limit_s is not None:
-        t = max(t, elapsed_s / cfg.time_limit_s)
+    limit_s = _time_limit_s(cfg)
+    if limit_s is not None:
+        t = max(t, elapsed_s / limit_s)
     return min(t, 1.0)
 
 
-def _lr_factor(t: float, cfg: PriorTraining) -> float:
+def _lr_factor(t: float, cfg: PriorConfig) -> float:
     return cfg.final_lr_fraction + (1 - cfg.final_lr_fraction) * 0.5 * (1 + math.cos(math.pi * t))
 
 
-def _epoch(decoder, latents, samples, opt, cfg, gen) -> float:
+def _epoch(decoder, latents, samples, opt, cfg: PriorConfig, gen) -> float:
     """One pass over all shapes in random order; returns the mean clamped L1 loss."""
     num_shapes, num_samples, _ = samples.shape
     order = torch.randperm(num_shapes, generator=gen)
@@ -92,8 +60,8 @@ def _epoch(decoder, latents, samples, opt, cfg, gen) -> float:
         batch = samples[ids[:, None], pick]  # (b, P, 4)
         z = latents[ids][:, None, :].expand(-1, cfg.points_per_shape, -1)
         pred = decoder(z.reshape(-1, z.shape[-1]), batch[..., :3].reshape(-1, 3))
-        data = clamped_l1(pred, batch[..., 3].reshape(-1), cfg.arch.clamp_delta).mean()
-        loss = data + latent_penalty(latents[ids], cfg.arch.latent_sigma).mean()
+        data = clamped_l1(pred, batch[..., 3].reshape(-1), cfg.clamp_delta).mean()
+        loss = data + latent_penalty(latents[ids], cfg.latent_sigma).mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -102,7 +70,7 @@ def _epoch(decoder, latents, samples, opt, cfg, gen) -> float:
 
 
 def _save(out, decoder, latents, names, opt, epoch, history, gen, cfg, elapsed_s) -> None:
-    info = {"epochs_done": epoch, "loss_history": history, "training": asdict(cfg),
+    info = {"epochs_done": epoch, "loss_history": history, "training": cfg.model_dump(mode="json"),
             "train_time_s": elapsed_s}
     CarPrior(decoder, latents.detach().clone(), names, info).save(out)
     state = {"optimizer": opt.state_dict(), "latents": latents.detach().clone(), "epoch": epoch,
@@ -111,18 +79,20 @@ def _save(out, decoder, latents, names, opt, epoch, history, gen, cfg, elapsed_s
     tensorfile.save(resume_path(out), state, RESUME_KIND)
 
 
-def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTraining,
+def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorConfig,
                 resume: bool = False, progress: bool = True) -> CarPrior:
-    """Train on (num_shapes, num_samples, 4) cached samples and write the prior to ``out``."""
+    """Train on (num_shapes, num_samples, 4) cached samples and write the prior to ``out``, as
+    the config's prior section says (the fields about the training set are the caller's)."""
     from tqdm import tqdm
 
     torch.manual_seed(cfg.seed)
     gen = torch.Generator().manual_seed(cfg.seed)
     data = torch.from_numpy(np.ascontiguousarray(samples, dtype=np.float32))
-    decoder = SdfDecoder(cfg.arch)
-    latents = torch.nn.Parameter(torch.randn(len(names), cfg.arch.latent_dim) * cfg.latent_init_std)
-    opt = torch.optim.Adam([{"params": decoder.parameters(), "lr": cfg.decoder_lr},
-                            {"params": [latents], "lr": cfg.latent_lr}])
+    decoder = SdfDecoder(PriorArch.from_config(cfg))
+    latents = torch.nn.Parameter(torch.randn(len(names), cfg.latent_dim) * cfg.latent_init_std)
+    rates = (cfg.decoder_learning_rate, cfg.latent_learning_rate)
+    opt = torch.optim.Adam([{"params": decoder.parameters(), "lr": rates[0]},
+                            {"params": [latents], "lr": rates[1]}])
     start, history, done_s = 0, [], 0.0
     if resume and resume_path(out).is_file():
         path = resume_path(out)
@@ -151,7 +121,7 @@ def train_prior(samples: np.ndarray, names: list[str], out: Path, cfg: PriorTrai
                initial=start, total=cfg.epochs)
     for epoch in bar:
         t = _progress(epoch, done_s + time.monotonic() - began, cfg)
-        for group, base in zip(opt.param_groups, (cfg.decoder_lr, cfg.latent_lr), strict=True):
+        for group, base in zip(opt.param_groups, rates, strict=True):
             group["lr"] = base * _lr_factor(t, cfg)
         history.append(_epoch(decoder, latents, data, opt, cfg, gen))
         bar.set_postfix(loss=f"{history[-1]:.5f}", lr=f"{_lr_factor(t, cfg):.2f}")
