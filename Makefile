@@ -10,7 +10,7 @@ UV := $(BIN)/uv
 # The tests read bags, MCAP and sensor captures and run KISS-ICP, so they need these extras too.
 EXTRAS ?= --extra dev --extra ros --extra odometry --extra sensors --extra ray
 
-.PHONY: demo test lint setup lock lock-check clean browser viewer-js docs
+.PHONY: demo test test-fast lint setup lock lock-check clean browser viewer-js docs
 
 setup: $(STAMP)
 
@@ -26,9 +26,15 @@ $(STAMP): pyproject.toml uv.lock
 demo: setup
 	$(BIN)/panomap demo
 
+# Every test, the slow ones too (pyproject's addopts leave out `-m slow` by default).
 test: setup browser
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q --durations=20
+	$(BIN)/python -m pytest -q --durations=20 -m "slow or not slow"
+
+# Without the slowest tests (kill trials, the quick bench, the browser, the demo): minutes less.
+test-fast: setup
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q --durations=20 -m "not slow"
 
 # The viewer's tests drive Debian's headless Chromium through its chromedriver (no browser
 # download at run time); install both when they are missing (~50 s).

@@ -21,8 +21,8 @@ from pathlib import Path
 
 def build(run_root: Path, sim: Path, cfg, odometry: bool) -> tuple:
     from panomap.io import open_dataset
-    from panomap.odometry.run import odometry_dataset
     from panomap.run import Run
+    from panomap.run.odometry import odometry_dataset
 
     run = Run.open(run_root)
     run = run if run.scene_model.is_file() else None
@@ -31,7 +31,7 @@ def build(run_root: Path, sim: Path, cfg, odometry: bool) -> tuple:
         # overwrite: a folder may hold the trajectory of a --poses-only run, which is reused.
         run = Run.create(run_root, cfg, sim, overwrite=True)
         t0 = time.perf_counter()
-        data = (odometry_dataset(run.root, sim, run.config, progress=False, reuse=True)
+        data = (odometry_dataset(run, sim, progress=False, reuse=True)
                 if odometry else open_dataset(sim))
         seconds["poses_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -58,8 +58,8 @@ def main() -> None:
     from panomap.io import open_dataset
     from panomap.io.poses import read_kitti_poses
     from panomap.odometry.metrics import pose_errors
-    from panomap.odometry.run import odometry_dataset
     from panomap.run import Run
+    from panomap.run.odometry import odometry_dataset
 
     cfg = with_assignments(load_config(args.config), args.sets)
     eval_cfg = with_overrides(cfg, "--samples", eval={"num_sample_points": args.samples}).eval
@@ -69,7 +69,7 @@ def main() -> None:
     kiss = args.out / "kiss_icp"
     if not (kiss / "poses_kitti.txt").is_file():
         t0 = time.perf_counter()
-        odometry_dataset(Run.create(kiss, cfg, args.sim, overwrite=True).root, args.sim, cfg,
+        odometry_dataset(Run.create(kiss, cfg, args.sim, overwrite=True), args.sim,
                          progress=False)
         result["kiss_icp_s"] = time.perf_counter() - t0
     gt = open_dataset(args.sim).poses

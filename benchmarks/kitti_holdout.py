@@ -22,8 +22,8 @@ from panomap import Run
 from panomap.config import load_config, with_overrides
 from panomap.eval.flatness import road_flatness
 from panomap.io import open_dataset
-from panomap.io.preprocess import usable_scan
 from panomap.mesh.ply import read_semantic_ply
+from panomap.scene.preprocess import usable_scan
 from panomap.scene.scene_map import SceneMap
 
 HELD_OUT = 1

@@ -20,7 +20,7 @@ from panomap.config import MeshConfig
 from panomap.eval.metrics import reconstruction_metrics
 from panomap.mesh.extract import extract_mesh
 from panomap.mesh.scene_mesh import grid_for_scene, map_mask
-from panomap.scene import SceneMap
+from panomap.tiles.load import load_map
 
 
 def main() -> None:
@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None, help="Write the numbers as JSON here.")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    scene = SceneMap.load(args.run)
+    scene = load_map(args.run)
     cfg = MeshConfig(resolution_m=args.resolution_m, coarse_factor=args.coarse_factor,
                      refine_safety=args.safety, mask_distance_m=args.mask_distance_m or None)
     mask = map_mask(scene, cfg)

@@ -25,9 +25,9 @@ def ground_truth_points(sim_out: Path, max_points: int, seed: int = 0):
 
 
 def score(run: Path, sim_out: Path, max_points: int = 200_000) -> dict:
-    from panomap.scene import SceneMap
+    from panomap.tiles.load import load_map
 
-    m = SceneMap.load(run)
+    m = load_map(run)
     xyz, ids = ground_truth_points(sim_out, max_points)
     sdf = np.abs(m.sdf(xyz))
     labelled = ids != 0

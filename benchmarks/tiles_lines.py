@@ -11,11 +11,11 @@ import sys
 
 import numpy as np
 
-from panomap.scene import SceneMap
+from panomap.tiles.load import load_map
 
 
 def main() -> None:
-    m = SceneMap.load(sys.argv[1])
+    m = load_map(sys.argv[1])
     a, b = m.tile("x-1_y0"), m.tile("x0_y0")
     h = 0.05
     x = np.arange(-20, 20 + h / 2, h)

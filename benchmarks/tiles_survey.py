@@ -28,7 +28,7 @@ def main() -> None:
     a = ap.parse_args()
     from panomap.config import load_config
     from panomap.io import open_dataset
-    from panomap.io.preprocess import keyframe_indices
+    from panomap.scene.preprocess import keyframe_indices
     from panomap.tiles.runner import new_index
     from panomap.tiles.survey import survey
 

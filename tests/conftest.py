@@ -81,8 +81,7 @@ def street_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A real run folder: the synthetic street mapped with 2 + 2 iterations (the fuzz tests'
     source of a valid scene model and checkpoint), built once per session."""
     import torch
-    from test_scene_data import StreetDataset
-    from test_scene_training import small_config
+    from helpers import StreetDataset, small_config
 
     from panomap.run import Run
     from panomap.scene.trainer import Trainer

@@ -114,3 +114,11 @@ def number_lines(min_words: int = 0, max_words: int = 14) -> st.SearchStrategy[s
     """Text files of whitespace-separated number-ish words, one row a line."""
     line = st.lists(NUMBER_WORDS, min_size=min_words, max_size=max_words).map(" ".join)
     return st.lists(line, max_size=6).map("\n".join)
+
+
+# Any JSON value, nested a little: what a damaged or hostile JSON file may hold.
+JSON = st.recursive(
+    st.none() | st.booleans() | st.integers(-2**40, 2**40) | st.floats() | st.text(max_size=8),
+    lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=6), kids,
+                                                              max_size=4),
+    max_leaves=12)

@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from panomap.baseline.siren import run_siren_baseline, sdf_network_bytes, siren_config
+from panomap.baseline.siren import sdf_network_bytes, siren_config
+from panomap.bench.siren import run_siren_baseline
 from panomap.config import load_config, with_overrides
 from panomap.run import Run
 from panomap.scene import SceneMap

@@ -95,6 +95,7 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_quick_bench_writes_four_tables_and_resumes(tiny_city, tmp_path):
     out = tmp_path / "bench"
     cmd = [sys.executable, "-m", "panomap.cli", "bench", "paper", str(tiny_city), "--quick",

@@ -20,6 +20,7 @@ FAST = {
 }
 
 
+@pytest.mark.slow
 def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
     run = tmp_path / "run"
     s = run_demo(out=run, preset="tiny", data=tiny_city, overrides=FAST, tsdf_voxel_m=0.2)

@@ -4,27 +4,18 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import torch
 import yaml
+from fuzz_helpers import FUZZ, JSON, copied_run, mutate, reads_or_names, scratch
 from hypothesis import given
 from hypothesis import strategies as st
 
 from panomap.config import Config, load_config
 from panomap.instance.instances_json import read_completed, read_truth
 from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME
-
-sys.path.insert(0, str(Path(__file__).parent))
-from fuzz_helpers import FUZZ, copied_run, mutate, reads_or_names, scratch  # noqa: E402
-
-JSON = st.recursive(
-    st.none() | st.booleans() | st.integers(-2**40, 2**40) | st.floats() | st.text(max_size=8),
-    lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=6), kids,
-                                                              max_size=4),
-    max_leaves=12)
 
 
 def _field_names() -> dict[str, list[str]]:
@@ -125,7 +116,7 @@ def _retree(path: Path, draw) -> None:
 @FUZZ
 @given(st.data())
 def test_run_folders(street_run, data):
-    from test_scene_data import StreetDataset
+    from helpers import StreetDataset
 
     from panomap.run import Run
     from panomap.scene import SceneMap

@@ -3,20 +3,11 @@ PLY and PCD scans, and a whole SemanticKITTI sequence with one file broken."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
-
-from panomap.io import checks
-from panomap.io.folder import read_scan_file, write_folder_scan
-from panomap.io.poses import detect_pose_format, read_calib, read_kitti_poses, read_tum_poses
-
-sys.path.insert(0, str(Path(__file__).parent))
-from fuzz_helpers import (  # noqa: E402
+from fuzz_helpers import (
     FUZZ,
     OUTCOMES,
     mutate,
@@ -24,6 +15,12 @@ from fuzz_helpers import (  # noqa: E402
     reads_or_names,
     scratch,
 )
+from hypothesis import given
+from hypothesis import strategies as st
+
+from panomap.io import checks
+from panomap.io.folder import read_scan_file, write_folder_scan
+from panomap.io.poses import detect_pose_format, read_calib, read_kitti_poses, read_tum_poses
 
 FLOATS = st.floats(width=32, allow_nan=True, allow_infinity=True)
 

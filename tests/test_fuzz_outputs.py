@@ -7,20 +7,16 @@ from __future__ import annotations
 
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fuzz_helpers import FUZZ, JSON, copied_run, mutate, reads_or_names
 from hypothesis import given
 from hypothesis import strategies as st
 
-sys.path.insert(0, str(Path(__file__).parent))
-from fuzz_helpers import FUZZ, copied_run, mutate, reads_or_names  # noqa: E402
-from test_fuzz_files import JSON  # noqa: E402
-
-from panomap.config import EvalConfig  # noqa: E402
-from panomap.errors import PanomapError  # noqa: E402
+from panomap.config import EvalConfig
+from panomap.errors import PanomapError
 
 # ---- meshes ------------------------------------------------------------------------------------
 
@@ -88,7 +84,7 @@ def viewer_run_dir(tmp_path_factory) -> Path:
 @FUZZ
 @given(st.data())
 def test_scene_mesh_as_eval_and_the_viewer_read_it(viewer_run_dir, data):
-    from panomap.viz.viewer.run_scene import run_scene
+    from panomap.run.view import run_scene
 
     with copied_run(viewer_run_dir) as run:
         path = run / "mesh" / "scene.ply"
@@ -103,7 +99,7 @@ def test_scene_mesh_as_eval_and_the_viewer_read_it(viewer_run_dir, data):
 @FUZZ
 @given(st.data())
 def test_panoptic_mesh_as_the_viewer_reads_it(viewer_run_dir, data):
-    from panomap.viz.viewer.run_scene import run_scene
+    from panomap.run.view import run_scene
 
     with copied_run(viewer_run_dir) as run:
         (run / "mesh").mkdir()

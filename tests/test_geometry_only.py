@@ -5,20 +5,17 @@ from __future__ import annotations
 
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from helpers import QUICK
 from typer.testing import CliRunner
 
 from panomap.cli import app
 from panomap.mesh.colour import height_colors
 from panomap.mesh.ply import read_semantic_ply
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_io_rosbag_map import QUICK  # noqa: E402
 
 
 def cli(*argv: str) -> str:

@@ -10,22 +10,12 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from helpers import QUICK
 from typer.testing import CliRunner
 
 from panomap.cli import app
 from panomap.io import open_dataset
 from panomap.scene.checkpoint import SCENE_MODEL_NAME, load_state
-
-QUICK = {
-    "data": {"max_scans": 3},
-    "model": {"num_frequencies": 16, "hidden_dim": 32, "num_hidden_layers": 2,
-              "semantic_hidden_dim": 16, "semantic_num_hidden_layers": 1},
-    "sampling": {"keyframe_every": 2, "surface_points_per_iter": 1024,
-                 "instance_points_per_iter": 64, "off_surface_points_per_iter": 1024},
-    "loss": {"eikonal_points_per_iter": 256},
-    "train": {"iterations_per_keyframe": 3, "final_iterations": 2, "device": "cpu",
-              "num_threads": 1, "seed": 3},
-}
 
 
 def cli(*argv: str) -> None:

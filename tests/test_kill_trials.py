@@ -8,7 +8,10 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import pytest  # noqa: E402
 from kill_trials import trials  # noqa: E402
+
+pytestmark = pytest.mark.slow  # minutes of kill -9 trials: `make test` runs them, test-fast not
 
 
 def test_killed_runs_leave_no_partial_output_and_rerun_to_the_same_bytes(tmp_path):

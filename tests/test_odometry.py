@@ -5,13 +5,13 @@ poses, and non-convergence."""
 from __future__ import annotations
 
 import shutil
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import yaml
+from helpers import QUICK
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
@@ -20,14 +20,12 @@ from panomap.config import Config
 from panomap.errors import DataError
 from panomap.io import open_dataset
 from panomap.io.poses import read_kitti_poses, read_tum_poses
-from panomap.odometry.kiss import estimate_poses, read_trajectory
+from panomap.odometry.kiss import estimate_poses
 from panomap.odometry.metrics import ate_rmse_m, pose_errors, umeyama_se3
 from panomap.odometry.scans import open_unposed
-from panomap.run import Run
-from panomap.viz.viewer.run_scene import trajectory
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_io_rosbag_map import QUICK  # noqa: E402
+from panomap.run import Run, RunFolder
+from panomap.run.odometry import read_trajectory
+from panomap.run.view import trajectory
 
 
 def _transform(rotvec, t) -> np.ndarray:
@@ -91,7 +89,7 @@ def test_map_with_kiss_icp_writes_kitti_and_tum_poses(unposed, tmp_path):
     # the data have no poses.txt at all, so opening them as they are would fail.
     assert Run.open(run).read_json(run / "run.json")["poses"] == "kiss-icp"
     ds = Run.open(run).dataset()
-    np.testing.assert_array_equal(ds.poses, read_trajectory(run))
+    np.testing.assert_array_equal(ds.poses, read_trajectory(RunFolder(run)))
     np.testing.assert_allclose(ds.poses, kitti, atol=1e-9, rtol=0)
     assert len(ds) == 3 and ds[2].has_labels
 
@@ -105,7 +103,7 @@ def test_later_stages_use_the_runs_estimated_poses(tiny_city, tmp_path, monkeypa
     res = CliRunner().invoke(app, ["map", str(tiny_city), "--odometry", "kiss-icp", "--config",
                                    str(cfg), "--out", str(run), "-q"])
     assert res.exit_code == 0, res.output
-    est, truth = read_trajectory(run), open_dataset(tiny_city).poses[:3]
+    est, truth = read_trajectory(RunFolder(run)), open_dataset(tiny_city).poses[:3]
     assert np.abs(est[1:, :3, 3] - truth[1:, :3, 3]).max() > 1e-3  # the estimate is not the data
     assert Run.open(run).odometry == "kiss-icp"
 
@@ -113,10 +111,10 @@ def test_later_stages_use_the_runs_estimated_poses(tiny_city, tmp_path, monkeypa
 
     seen = {}
 
-    def fake_instances(run_dir, dataset, *args, **kwargs):
+    def fake_instances(files, dataset, *args, **kwargs):  # files: the run's RunFolder
         seen["poses"] = np.array([dataset[i].pose for i in range(len(dataset))])
         return SimpleNamespace(completed=[], skipped_sparse=[], failed=[],
-                               scene_mesh_used=False, panoptic_path=Path(run_dir) / "x.ply")
+                               scene_mesh_used=False, panoptic_path=files.panoptic_path)
 
     monkeypatch.setattr(pipeline, "run_instances", fake_instances)
     res = CliRunner().invoke(app, ["instances", str(run), "-q"])

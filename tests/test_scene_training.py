@@ -13,34 +13,14 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from helpers import StreetDataset, small_config, surface_truth, write_street
 
-from panomap.config import Config, dump_config, load_config
+from panomap.config import Config, dump_config
 from panomap.scene import SceneMap
 from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME, load_state
 from panomap.scene.trainer import Trainer
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_scene_data import StreetDataset, surface_truth, write_street  # noqa: E402
-
 PANOMAP = [sys.executable, "-m", "panomap.cli"]
-
-
-def small_config(iterations: int = 40, final: int = 100) -> Config:
-    """A small Fourier model (cpu_fourier.yaml's losses) on the street."""
-    cfg = load_config("cpu_fourier")
-    cfg.data.min_range_m = 0.5
-    cfg.scene.bounds_min_m, cfg.scene.bounds_max_m = (-30.0, -20.0, -5.0), (30.0, 20.0, 15.0)
-    m = cfg.model
-    m.hidden_dim, m.num_hidden_layers, m.num_frequencies, m.fourier_sigma = 64, 3, 32, 4.0
-    m.semantic_hidden_dim, m.semantic_num_hidden_layers = 32, 2
-    s = cfg.sampling
-    s.keyframe_every, s.surface_points_per_iter, s.instance_points_per_iter = 1, 1024, 64
-    cfg.loss.eikonal_points_per_iter = 256
-    cfg.loss.eikonal_weight, cfg.loss.normal_weight = 1.0, 1.0
-    t = cfg.train
-    t.iterations_per_keyframe, t.final_iterations, t.learning_rate = iterations, final, 2e-3
-    t.device, t.num_threads, t.checkpoint_every_keyframes = "cpu", 1, 1
-    return cfg
 
 
 def quality(run: Path) -> dict:

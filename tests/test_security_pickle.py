@@ -9,20 +9,16 @@ from __future__ import annotations
 import os
 import pickle
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from helpers import StreetDataset, small_config
 
 from panomap.errors import DataError
 from panomap.io import tensorfile
 from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME, load_state
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_scene_data import StreetDataset  # noqa: E402
-from test_scene_training import small_config  # noqa: E402
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "panomap"
 

@@ -11,15 +11,12 @@ from pathlib import Path
 
 import pytest
 import yaml
+from helpers import small_config, write_street
 
 from panomap.config import dump_config
 from panomap.errors import ConfigError
 from panomap.runlock import LOCK_NAME, StaleLockWarning, run_lock
 from panomap.scene.checkpoint import CHECKPOINT_NAME, load_state
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_scene_data import write_street  # noqa: E402
-from test_scene_training import small_config  # noqa: E402
 
 PANOMAP = [sys.executable, "-m", "panomap.cli"]
 

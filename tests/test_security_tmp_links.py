@@ -12,15 +12,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from helpers import small_config, write_street
 
 from panomap.config import dump_config
 from panomap.errors import DataError
 from panomap.io.atomic import atomic_write, atomic_write_text, open_new
 from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME, load_state
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_scene_data import write_street  # noqa: E402
-from test_scene_training import small_config  # noqa: E402
 
 PANOMAP = [sys.executable, "-m", "panomap.cli"]
 VICTIM_TEXT = b"echo the victim's own text\n"

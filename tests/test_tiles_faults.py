@@ -13,12 +13,10 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import BORDER_TILES, cli, tiled_config
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_tiles_map import BORDER_TILES, cli, fast_config  # noqa: E402
-
-from panomap.tiles.index import read_index  # noqa: E402
-from panomap.tiles.train import TileJob, train_tile  # noqa: E402
+from panomap.tiles.index import read_index
+from panomap.tiles.train import TileJob, train_tile
 
 PANOMAP = [sys.executable, "-m", "panomap.cli"]
 
@@ -50,7 +48,7 @@ def test_a_ray_worker_killed_mid_tile_is_retried(tiny_city, tmp_path):
     # Ray ships the task function by reference unless told otherwise; this module is not
     # importable in the workers, so send it by value.
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    cfg = load_config(fast_config(tmp_path / "fast.yaml", train={"final_iterations": 20}))
+    cfg = load_config(tiled_config(tmp_path / "fast.yaml", train={"final_iterations": 20}))
     cfg.tiles.size_m, cfg.tiles.max_retries = 40.0, 2
     run = tmp_path / "run"
     run.mkdir()
@@ -69,7 +67,7 @@ def test_a_ray_worker_killed_mid_tile_is_retried(tiny_city, tmp_path):
 
 
 def test_a_job_killed_with_sigkill_resumes_without_retraining_finished_tiles(tiny_city, tmp_path):
-    cfg = fast_config(tmp_path / "fast.yaml", train={"final_iterations": 40})
+    cfg = tiled_config(tmp_path / "fast.yaml", train={"final_iterations": 40})
     run, store = tmp_path / "run", tmp_path / "store"  # tile folders in a storage path
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([*PANOMAP, "map", str(tiny_city), "--config", str(cfg), "--tiles",

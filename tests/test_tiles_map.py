@@ -8,50 +8,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import BORDER_TILES, cli, tiled_config
 
-from panomap.cli import main
-from panomap.config import dump_config, load_config, with_overrides
-from panomap.scene import SceneMap
+from panomap.scene import MapQuery
 from panomap.tiles.index import read_index
-
-# A small network and short training: the tests check tiling, not the scene model's accuracy.
-FAST = {
-    "model": {"num_frequencies": 32, "hidden_dim": 64, "num_hidden_layers": 3,
-              "semantic_hidden_dim": 64, "semantic_num_hidden_layers": 2},
-    "sampling": {"surface_points_per_iter": 2048, "instance_points_per_iter": 256,
-                 "off_surface_points_per_iter": 2048},
-    "loss": {"eikonal_points_per_iter": 512},
-    "train": {"iterations_per_keyframe": 3, "final_iterations": 60, "device": "cpu",
-              "num_threads": 1, "checkpoint_every_keyframes": 1},
-    "mesh": {"resolution_m": 0.4},
-    "eval": {"num_sample_points": 100_000, "miou_max_points": 50_000},
-    # The tiny city spans x, y in [-20, 20]: 40 m tiles from (0, -20) split it at x = 0.
-    "tiles": {"origin_m": (0.0, -20.0)},
-}
-BORDER_TILES = ("x-1_y0", "x0_y0")
-
-
-def cli(*args: str) -> None:
-    """``panomap ARGS`` in this process; typer ends a successful command with SystemExit(0)."""
-    try:
-        main([str(a) for a in args])
-    except SystemExit as done:
-        assert done.code == 0, f"panomap {' '.join(map(str, args))} exited {done.code}"
-
-
-def fast_config(path: Path, **sections) -> Path:
-    cfg = with_overrides(load_config("cpu"), "test", **FAST)
-    if sections:
-        cfg = with_overrides(cfg, "test", **sections)
-    dump_config(cfg, path)
-    return path
+from panomap.tiles.load import load_map
 
 
 @pytest.fixture(scope="module")
 def two_tiles(tiny_city, tmp_path_factory) -> Path:
     tmp = tmp_path_factory.mktemp("two_tiles")
     run = tmp / "run"
-    cli("map", tiny_city, "--config", fast_config(tmp / "fast.yaml"), "--tiles", "40",
+    cli("map", tiny_city, "--config", tiled_config(tmp / "fast.yaml"), "--tiles", "40",
         "--out", run, "-q")
     return run
 
@@ -87,7 +55,8 @@ def _steps_along_lines(field, blend_m: float):
 
 
 def test_the_sdf_is_continuous_across_the_tile_border(two_tiles):
-    m = SceneMap.load(two_tiles)
+    m = load_map(two_tiles)
+    assert isinstance(m, MapQuery)
     a, b = (m.tile(t) for t in BORDER_TILES)
     band, interior = _steps_along_lines(m.sdf, m.grid.blend_m)
     assert band <= interior, (band, interior)
@@ -100,7 +69,8 @@ def test_the_sdf_is_continuous_across_the_tile_border(two_tiles):
 
 
 def test_queries_deep_in_a_tile_are_that_tiles_own(two_tiles):
-    m = SceneMap.load(two_tiles)
+    m = load_map(two_tiles)
+    assert isinstance(m, MapQuery)
     p = np.array([[-15.0, 5.0, 0.5], [-12.0, -8.0, 1.0]])
     tile = m.tile("x-1_y0")
     assert np.allclose(m.sdf(p), tile.sdf(p), atol=1e-6)
@@ -119,14 +89,15 @@ def test_mesh_and_eval_work_on_a_tiled_run_unchanged(two_tiles, tiny_city):
     cli("eval", two_tiles, "--gt", tiny_city / "ground_truth")
     metrics = json.loads((two_tiles / "metrics.json").read_text())
     assert metrics["paper"]["fscore"] > 0.5  # a real surface from the blended field
-    m = SceneMap.load(two_tiles)
+    m = load_map(two_tiles)
+    assert isinstance(m, MapQuery)
     mem = metrics["memory"]
     assert mem["tiles"] == 2 and mem["model_bytes"] == m.model_bytes
     assert m.model_bytes == 2 * m.tile("x0_y0").model_bytes and mem["map_points"] > 0
 
 
 def test_scans_arriving_later_update_their_tiles(tiny_city, tmp_path):
-    cfg = fast_config(tmp_path / "fast.yaml", train={"final_iterations": 20})
+    cfg = tiled_config(tmp_path / "fast.yaml", train={"final_iterations": 20})
     run = tmp_path / "run"
     cli("map", tiny_city, "--config", cfg, "--tiles", "40", "--out", run, "--max-scans", "4",
         "-q")

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from panomap.cli import main
-from panomap.io.preprocess import keyframe_indices
+from panomap.run.view import run_scene
+from panomap.scene.preprocess import keyframe_indices
 from panomap.viz.viewer.export import export_html
-from panomap.viz.viewer.run_scene import run_scene
 from panomap.viz.viewer.scene import ERROR_BAR_MAX_M
 from panomap.viz.viewer.server import ViewerServer
 

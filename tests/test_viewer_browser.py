@@ -24,6 +24,7 @@ import pytest
 
 from panomap.io.labels import TRAIN_COLORS_RGB
 
+pytestmark = pytest.mark.slow  # a headless Chromium per module: `make test` runs it
 ROAD, BUILDING = 9, 13
 PANOMAP = [sys.executable, "-m", "panomap.cli"]
 

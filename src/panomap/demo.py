@@ -82,11 +82,13 @@ def _simulate(run: Run, data: Path | None, preset: str, seed: int, con: Console)
     return data
 
 
-def _map(run: Run, resume: bool, con: Console) -> float:
+def _map(run: Run, data: Path, resume: bool, con: Console) -> float:
+    # A finished map is kept as it is, so a resumed demo reports the time it took.
     if resume and run.map_summary.is_file() and run.scene_model.is_file():
         return float(run.read_json(run.map_summary).get("wall_s", 0.0))
     _stage(con, "map (panomap)")
-    return run.train(resume=resume)["wall_s"]
+    _, summary = Run.map(data, run.root, None if resume else run.config, resume=resume)
+    return summary["wall_s"]
 
 
 def _panoptic(run: Run, cfg: Config, con: Console) -> dict:
@@ -164,7 +166,7 @@ def _stages(run: Run, cfg: Config, data: Path | None, labels: dict, resume: bool
     preset, seed, tsdf_voxel_m = cfg.sim.preset, cfg.sim.seed, labels["tsdf_voxel_m"]
     data = _simulate(run, data, preset, seed, con)
     run.record_data(data)
-    map_s = _map(run, resume, con)
+    map_s = _map(run, data, resume, con)
 
     t0 = _stage(con, f"mesh at {cfg.mesh.resolution_m:g} m")
     sm = run.mesh()

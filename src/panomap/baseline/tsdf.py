@@ -15,8 +15,8 @@ import numpy as np
 
 from panomap.baseline.cubemap import cube_faces
 from panomap.config import DataConfig
-from panomap.io.preprocess import keyframe_indices, scan_train_ids, usable_scan
 from panomap.io.voxels import first_per_voxel
+from panomap.scene.preprocess import keyframe_indices, scan_train_ids, usable_scan
 
 BYTES_PER_VOXEL = 4 + 4  # float32 tsdf + float32 weight
 

@@ -43,8 +43,8 @@ def memory_growth(data: Path, scans: tuple[int, ...], tsdf_voxel_m: float = 0.1,
 
     from panomap.baseline.tsdf import BYTES_PER_VOXEL, _integrate_scan, _new_grid
     from panomap.io import open_dataset
-    from panomap.io.preprocess import thinned, usable_scan
     from panomap.scene.normalize import make_normalizer
+    from panomap.scene.preprocess import thinned, usable_scan
     from panomap.scene.replay import ReplayMemory
 
     cfg = load_config("cpu")

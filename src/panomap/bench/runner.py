@@ -89,7 +89,7 @@ def run_experiment(exp: Experiment, settings: BenchSettings, data: Path, out: Pa
     if exp.method == "panomap":
         result = run_panomap(cfg, data, run_dir, progress)
     elif exp.method == "siren":
-        from panomap.baseline.siren import run_siren_baseline
+        from panomap.bench.siren import run_siren_baseline
 
         result = run_siren_baseline(data, cfg, run_dir, progress=progress, resume=True)
     elif exp.method == "tsdf":

@@ -65,7 +65,7 @@ def siren_command(
     """
     from rich.console import Console
 
-    from panomap.baseline.siren import run_siren_baseline
+    from panomap.bench.siren import run_siren_baseline
     from panomap.eval.table import print_results
     from panomap.run import timestamped_dir
 

@@ -41,7 +41,7 @@ def eval_instances(
     chosen = [m.strip() for m in methods.split(",") if m.strip()]
     settings = EvalSettings(methods=tuple(chosen), num_points=num_points, siren_steps=siren_steps,
                             render=render)
-    report = evaluate_run(run.root, run.ground_truth(gt), settings)
+    report = evaluate_run(run, run.ground_truth(gt), settings)
     table = Table(title=f"instance completion vs true car meshes ({report['num_cars']} cars)")
     for col in ("method", "CD sq m^2", "CD L1 m", "F@0.05", "F@0.1", "cars"):
         table.add_column(col, justify="right")

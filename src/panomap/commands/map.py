@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from panomap.commands import options, recording
+from panomap.commands.tiling import print_tiled_summary
 
 
 def map_command(
@@ -69,77 +69,40 @@ def map_command(
     """Train the continual SDF + semantic scene model from a LiDAR sequence into a run folder.
 
     The run folder gets config.yaml, run.json (the data path), checkpoint.safetensors
-    (resumable with --resume) and scene_model.safetensors (for panomap.scene.SceneMap.load).
+    (resumable with --resume) and scene_model.safetensors (for panomap.tiles.load_map).
     Without --config the cpu preset is used (`panomap config dump` shows it). With --tiles it
     gets tiles.json and one model per tile instead; --resume on a tiled run also maps the scans
     that arrived since (a larger --max-scans, or more scans in the data). One process at a time
     writes a run folder (RUN/.panomap.lock).
     """
-    from panomap.commands.tiling import check_tile_options
-    from panomap.errors import ConfigError
-    from panomap.io import open_dataset
     from panomap.run import Run
-    from panomap.runlock import run_lock
 
-    if resume and out is None:
-        raise ConfigError("--resume continues the run in --out; name it with --out RUN.")
-    # A tiled run killed before its first index write has only its config to say so.
-    tiled_resume = resume and (Run(out).tiles_index.is_file() or (
-        Run(out).config_path.is_file() and Run(out).config.tiles.size_m is not None))
-    if resume and (config is not None or sets or overwrite or tiles is not None
-                   or overlap_m is not None or storage is not None
-                   or (max_scans is not None and not tiled_resume)):
-        raise ConfigError("--resume continues a run with its own config.yaml; drop --config, "
-                          "--set, --max-scans, --tiles, --overlap-m, --storage and --overwrite.")
-    cfg = None if resume else options.resolve(config, sets, flags={
-        "tiles.size_m": tiles, "tiles.overlap_m": overlap_m, "data.max_scans": max_scans})
-    reader = recording.options(topic, base_frame, sensor_frame, odom_topic)
-    tiled = tiled_resume or (cfg is not None and cfg.tiles.size_m is not None)
-    check_tile_options(tiled, workers, ray_address, storage)
-    if tiled:
-        from panomap.commands.tiling import map_tiles
+    live = []
 
-        if odometry is not None or any(v is not None for v in reader.values()):
-            raise ConfigError("--tiles maps posed SemanticKITTI or folder data (every tile reads "
-                              "its own scans); drop --odometry and the recording options.")
-        map_tiles(data, sequence, dataloader, cfg, out, resume, overwrite, max_scans, device,
-                  workers, ray_address, storage, quiet)
-        return
-    if resume and odometry is None:
-        odometry = Run(out).odometry  # a run mapped on estimated poses resumes on them
-    if odometry is None:
-        dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
-    # The lock is taken before --overwrite clears anything (a timestamped folder is new).
-    lock = run_lock(out) if out is not None else contextlib.nullcontext()
-    with lock:
-        if cfg is None:
-            run = Run.open(out)
-            if not run.config_path.is_file():
-                raise ConfigError(f"{run.config_path}: does not exist, so there is no run to "
-                                  "resume.")
-            run.record_data(data, sequence, dataloader, reader, odometry)
-        else:
-            run = Run.create(out, cfg, data, sequence, dataloader, overwrite=overwrite,
-                             data_options=reader, poses=odometry or "data")
-        if odometry is not None:
-            from panomap.odometry.run import odometry_dataset
+    def live_view(run: Run) -> list:  # the live page needs the run's config and name
+        from panomap.viz.viewer.live import start_live_view
 
-            dataset = odometry_dataset(run.root, data, run.config, odometry, sequence, dataloader,
-                                       reader, progress=not quiet, reuse=resume)
-        live = None
-        if view:
-            from panomap.viz.viewer.live import keep_serving, start_live_view
+        live.append(start_live_view(run.config, f"panomap map: {run.root.resolve().name} "
+                                    "(live)", view_every, host, port))
+        return live
 
-            live = start_live_view(run.config, f"panomap map: {run.root.resolve().name} (live)",
-                                   view_every, host, port)
-        summary = run.train(dataset, device=device, resume=resume, force=force,
-                            progress=not quiet, callbacks=(live,) if live else ())
-        if live is not None:
-            summary["viewer"] = live.summary()
-            run.write_json(run.map_summary, summary)
-    _print_summary(run.root, summary)
-    if live is not None:
-        keep_serving(live)
+    flags = {"tiles.size_m": tiles, "tiles.overlap_m": overlap_m}
+    given = config is not None or sets or any(v is not None for v in flags.values())
+    run, summary = Run.map(
+        data, out, options.resolve(config, sets, flags=flags) if given else None,
+        sequence=sequence, dataloader=dataloader, resume=resume, overwrite=overwrite,
+        reader=recording.options(topic, base_frame, sensor_frame, odom_topic), force=force,
+        max_scans=max_scans, odometry=odometry, device=device, workers=workers,
+        ray_address=ray_address, storage=storage, progress=not quiet,
+        callbacks=live_view if view else ())
+    if "tiles" in summary:
+        print_tiled_summary(run.root, summary)
+    else:
+        _print_summary(run.root, summary)
+    for page in live:
+        from panomap.viz.viewer.live import keep_serving
+
+        keep_serving(page)
 
 
 def _print_summary(run_dir: Path, s: dict) -> None:

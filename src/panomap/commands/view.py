@@ -32,7 +32,7 @@ def view(
     """Show the semantic mesh, panoptic cars, trajectory and replay points in a browser."""
     from rich.console import Console
 
-    from panomap.viz.viewer.run_scene import check_viewable, run_scene
+    from panomap.run.view import check_viewable, run_scene
     from panomap.viz.viewer.scene import ViewScene, base_meta
     from panomap.viz.viewer.server import ViewerServer, stop_on_sigterm
 

@@ -20,11 +20,12 @@ from panomap.errors import DataError
 from panomap.eval.metrics import metrics_from_distances, nearest_distances
 from panomap.instance.baselines import SirenSettings, ball_pivoting_mesh, poisson_mesh, siren_mesh
 from panomap.instance.box import CarBox
+from panomap.instance.comparison import render_comparison
 from panomap.instance.instances_json import read_completed, read_truth
+from panomap.instance.layout import InstanceFiles
 from panomap.instance.panoptic import inside_car
 from panomap.io.atomic import atomic_write, atomic_write_text
 from panomap.mesh.sample import load_mesh, sample_mesh_points
-from panomap.viz.cars import render_comparison
 
 # "chosen" is what the panoptic map holds: the prior's completion where it fitted the car's
 # points, the scene crop where the pipeline kept the scene's geometry (``"completion": "scene"``).
@@ -58,12 +59,12 @@ def _read_observed(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def _scene_crop(run_dir: Path, box: CarBox, cache: dict):
+def _scene_crop(files: InstanceFiles, box: CarBox, cache: dict):
     """The scene map's mesh faces whose centroid lies in the car's box (grown by 0.2 m)."""
     import trimesh
 
     if "scene" not in cache:
-        path = run_dir / "mesh" / "scene.ply"
+        path = files.mesh_path
         cache["scene"] = trimesh.load(path, process=False) if path.is_file() else None
     scene = cache["scene"]
     if scene is None:
@@ -73,9 +74,9 @@ def _scene_crop(run_dir: Path, box: CarBox, cache: dict):
     return scene.submesh([np.flatnonzero(inside)], append=True) if inside.any() else None
 
 
-def _method_mesh(method: str, run_dir: Path, rec: dict, obs, box: CarBox, cfg, cache):
+def _method_mesh(method: str, files: InstanceFiles, rec: dict, obs, box: CarBox, cfg, cache):
     if method == "prior":
-        return load_mesh(run_dir / "instances" / rec["mesh"])
+        return load_mesh(files.instances_dir / rec["mesh"])
     if method == "poisson":
         return poisson_mesh(obs["points"], obs["origins"], box)
     if method == "bpa":
@@ -83,10 +84,10 @@ def _method_mesh(method: str, run_dir: Path, rec: dict, obs, box: CarBox, cfg, c
     if method == "siren":
         return siren_mesh(obs["points"], obs["origins"], box, SirenSettings(steps=cfg.siren_steps))
     if method == "scene":
-        return _scene_crop(run_dir, box, cache)
+        return _scene_crop(files, box, cache)
     if method == "chosen":
         chosen = "scene" if rec.get("completion") == "scene" else "prior"
-        return _method_mesh(chosen, run_dir, rec, obs, box, cfg, cache)
+        return _method_mesh(chosen, files, rec, obs, box, cfg, cache)
     raise DataError(f"unknown method '{method}'; choose from {', '.join(METHODS)}.")
 
 
@@ -109,21 +110,22 @@ def score_completion(mesh, truth, cfg: EvalSettings = EvalSettings()) -> dict | 
     return _metrics(mesh, sample_mesh_points(truth, cfg.num_points, seed=0), cfg)
 
 
-def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings(),
+def evaluate_run(files: InstanceFiles, gt_dir: Path, cfg: EvalSettings = EvalSettings(),
                  progress: bool = True) -> dict:
-    """Per-car and mean metrics per method; also written to ``RUN/instances/eval.json``."""
+    """Per-car and mean metrics per method; also written to ``RUN/instances/eval.json``.
+    ``files`` names what it reads and writes (a :class:`panomap.run.RunFolder`)."""
     from tqdm import tqdm
 
-    run_dir, gt_dir = Path(run_dir), Path(gt_dir)
+    gt_dir = Path(gt_dir)
     # Both files are checked field by field; their ids and mesh names cannot leave their folder.
-    done = read_completed(run_dir / "instances" / "instances.json")
+    done = read_completed(files.instances_json)
     truth = read_truth(gt_dir / "instances.json")
     cars, cache = [], {}
     for rec in tqdm(done["cars"], desc="eval cars", unit="car", disable=not progress):
         iid = rec["instance_id"]
         if iid not in truth:
             continue
-        obs = _read_observed(run_dir / "instances" / "observed" / f"{iid}.npz")
+        obs = _read_observed(files.observed_dir / f"{iid}.npz")
         box = CarBox(np.array(rec["center_m"]), np.array(rec["size_m"]), rec["yaw_rad"])
         gt_mesh = load_mesh(truth[iid]["mesh_path"])
         gt_pts = sample_mesh_points(gt_mesh, cfg.num_points, seed=0)
@@ -131,18 +133,18 @@ def evaluate_run(run_dir: Path, gt_dir: Path, cfg: EvalSettings = EvalSettings()
                "car_type": truth[iid].get("car_type"), "methods": {}}
         meshes = {}
         for method in cfg.methods:
-            meshes[method] = _method_mesh(method, run_dir, rec, obs, box, cfg, cache)
+            meshes[method] = _method_mesh(method, files, rec, obs, box, cfg, cache)
             row["methods"][method] = _metrics(meshes[method], gt_pts, cfg)
             if meshes[method] is not None and method not in ("prior", "scene", "chosen"):
-                out = run_dir / "instances" / "baselines" / method / f"{iid}.ply"
+                out = files.instance_baselines_dir / method / f"{iid}.ply"
                 atomic_write(out, lambda tmp, m=meshes[method]: m.export(tmp, file_type="ply"))
         if cfg.render:
-            render_comparison(run_dir / "instances" / "compare" / f"{iid}.png", box,
+            render_comparison(files.instance_compare_dir / f"{iid}.png", box,
                               obs["points"], gt_mesh, meshes, row["methods"])
         cars.append(row)
     report = {"num_cars": len(cars), "cars": cars, "mean": _means(cars, cfg.methods, True),
               "mean_own": _means(cars, cfg.methods, False)}
-    atomic_write_text(run_dir / "instances" / "eval.json", json.dumps(report, indent=1) + "\n")
+    atomic_write_text(files.instances_eval, json.dumps(report, indent=1) + "\n")
     return report
 
 

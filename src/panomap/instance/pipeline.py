@@ -24,6 +24,7 @@ from panomap.config import InstanceConfig
 from panomap.errors import DataError
 from panomap.instance.extract import CarObservation, extract_instances
 from panomap.instance.fit import fit_car
+from panomap.instance.layout import InstanceFiles
 from panomap.instance.panoptic import CAR_TRAIN_ID, face_labels, merge_cars, write_panoptic_ply
 from panomap.io.atomic import atomic_write, atomic_write_text
 
@@ -53,10 +54,9 @@ def resolve_prior(path: str | Path) -> Path:
     raise DataError(f"{path}: prior file does not exist (train one with 'panomap prior train').")
 
 
-def _scene_arrays(run_dir: Path):
+def _scene_arrays(path: Path):
     from panomap.mesh.ply import read_semantic_ply
 
-    path = run_dir / "mesh" / "scene.ply"
     if not path.is_file():
         return None
     m = read_semantic_ply(path)
@@ -108,14 +108,14 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
     return records, items, failed
 
 
-def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: int,
+def run_instances(files: InstanceFiles, dataset, cfg: InstanceConfig, keyframe_every: int,
                   cars: list[CarObservation] | None = None, progress: bool = True,
                   device: torch.device | str = "cpu") -> InstanceSummary:
     """The whole command; ``cars`` may come from a detections file instead of the labels. The
-    fits run on ``device`` (the run's, chosen by :func:`panomap.device.pick_device`)."""
+    fits run on ``device`` (the run's, chosen by :func:`panomap.device.pick_device`). ``files``
+    names what it reads and writes (a :class:`panomap.run.RunFolder`)."""
     from panomap.instance.prior import CarPrior
 
-    run_dir = Path(run_dir)
     prior_path = resolve_prior(cfg.prior_path)
     prior = CarPrior.load(prior_path, device)
     if cars is None:
@@ -124,20 +124,20 @@ def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: i
     else:
         skipped = {c.instance_id: len(c.points) for c in cars if len(c.points) < cfg.min_points}
         cars = [c for c in cars if len(c.points) >= cfg.min_points]
-    out_dir = run_dir / "instances"
+    out_dir = files.instances_dir
     out_dir.mkdir(parents=True, exist_ok=True)
     records, items, failed = complete_cars(cars, prior, cfg, out_dir, progress)
     summary = InstanceSummary(records, skipped, failed)
-    scene = _scene_arrays(run_dir)
+    scene = _scene_arrays(files.mesh_path)
     summary.scene_mesh_used = scene is not None
     if scene is None:
         scene = (np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64))
     pan = merge_cars(*scene, items, margin_m=cfg.box_margin_m)
-    summary.panoptic_path = run_dir / "mesh" / "panoptic.ply"
+    summary.panoptic_path = files.panoptic_path
     write_panoptic_ply(summary.panoptic_path, pan)
     doc = {"prior": str(prior_path), "max_fit_residual_m": cfg.max_fit_residual_m,
            "cars": records,
            "skipped_sparse": {str(k): v for k, v in summary.skipped_sparse.items()},
            "failed": failed, "min_points": cfg.min_points}
-    atomic_write_text(out_dir / "instances.json", json.dumps(doc, indent=1) + "\n")
+    atomic_write_text(files.instances_json, json.dumps(doc, indent=1) + "\n")
     return summary

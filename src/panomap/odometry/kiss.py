@@ -9,8 +9,6 @@ scans) stops the run with one sentence naming the scan.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
@@ -18,14 +16,8 @@ from tqdm import tqdm
 from panomap.config import OdometryConfig
 from panomap.errors import DataError
 from panomap.io.extras import require
-from panomap.io.poses import (
-    orthonormal_poses,
-    read_kitti_poses,
-    write_kitti_poses,
-    write_tum_poses,
-)
 
-SCAN_PERIOD_S = 0.1
+SCAN_PERIOD_S = 0.1  # 10 Hz: the times of scans that carry none
 
 
 def kiss_config(cfg: OdometryConfig):
@@ -81,27 +73,3 @@ def check_converged(where: str, index: int, guess: np.ndarray, pose: np.ndarray,
             f"and {turned:.1f} deg from the constant-velocity guess, beyond "
             f"odometry.max_correction_m = {cfg.max_correction_m} / max_correction_deg = "
             f"{cfg.max_correction_deg}.")
-
-
-def write_trajectory(run_dir: Path, poses: np.ndarray, times: np.ndarray | None) -> list[Path]:
-    """``poses_kitti.txt`` (3x4 rows) and ``poses_tum.txt`` (t x y z qx qy qz qw) in the run."""
-    from panomap.run import Run
-
-    t = times[: len(poses)] if times is not None else np.arange(len(poses)) * SCAN_PERIOD_S
-    kitti, tum = Run(run_dir).poses_kitti, Run(run_dir).poses_tum
-    write_kitti_poses(kitti, poses)
-    write_tum_poses(tum, t, poses)
-    return [kitti, tum]
-
-
-def read_trajectory(run_dir: Path) -> np.ndarray:
-    """The poses a run's map used after ``map --odometry``: RUN/poses_kitti.txt as every text-pose
-    reader reads a KITTI file (rotations made orthonormal). Training reads them back this way
-    too, so the map, a resume and every later stage use the same bits."""
-    from panomap.run import Run
-
-    path = Run(run_dir).poses_kitti
-    if not path.is_file():
-        raise DataError(f"{path}: does not exist, though the run's run.json says its map used "
-                        "estimated poses; map the run again with --odometry kiss-icp.")
-    return orthonormal_poses(read_kitti_poses(path), path)[0]

@@ -8,7 +8,7 @@ This is the one place that names the files of a run folder::
     RUN/poses_kitti.txt, poses_tum.txt   the estimated trajectory (map --odometry kiss-icp), which
                              every later stage (instances, the viewer, tsdf) then uses too
     RUN/checkpoint.safetensors     the resumable training state (safetensors + JSON, no pickle)
-    RUN/scene_model.safetensors    the trained scene map (panomap.scene.SceneMap.load)
+    RUN/scene_model.safetensors    the trained scene map (Run.scene_map, panomap.tiles.load_map)
     RUN/.panomap.lock        the PID of the process writing the run (panomap.runlock)
     RUN/map_summary.json     what training did (keyframes, iterations, time, memory)
     RUN/loss.json, loss.png  every training step's loss terms, and their plot
@@ -36,7 +36,7 @@ from panomap.io.atomic import atomic_write_text
 RESULTS = Path("results")
 # The keyword options a run.json may pass to a dataloader (panomap.commands.recording's).
 _READER_OPTIONS = ("topic", "base_frame", "sensor_frame", "odom_topic")
-# Where a map's poses came from: the data's own, or an odometry method (panomap.odometry.run).
+# Where a map's poses came from: the data's own, or an odometry method (panomap.run.odometry).
 _POSE_SOURCES = ("data", "kiss-icp")
 
 
@@ -57,6 +57,11 @@ class RunFolder:
         self.panoptic_path = self.root / "mesh" / "panoptic.ply"
         self.metrics = self.root / "metrics.json"
         self.instances_dir = self.root / "instances"
+        self.instances_json = self.instances_dir / "instances.json"
+        self.observed_dir = self.instances_dir / "observed"  # each car's points and origins
+        self.instances_eval = self.instances_dir / "eval.json"
+        self.instance_baselines_dir = self.instances_dir / "baselines"
+        self.instance_compare_dir = self.instances_dir / "compare"
         self.poses_kitti = self.root / "poses_kitti.txt"  # --odometry: the poses the map used
         self.poses_tum = self.root / "poses_tum.txt"
         self.demo_json = self.root / "demo.json"
@@ -201,11 +206,11 @@ class RunFolder:
             data = info["data"]
         sequence, dataloader = info.get("sequence") or "00", info.get("dataloader")
         if self.odometry is not None:
-            from panomap.odometry.kiss import read_trajectory
             from panomap.odometry.scans import PosedScans, open_unposed
+            from panomap.run.odometry import read_trajectory
 
             scans = open_unposed(Path(data), sequence, dataloader, **info.get("options", {}))
-            return PosedScans(scans, read_trajectory(self.root))
+            return PosedScans(scans, read_trajectory(self))
         return open_dataset(data, sequence=sequence, dataloader=dataloader,
                             **info.get("options", {}))
 

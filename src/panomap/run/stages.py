@@ -55,24 +55,56 @@ class Run(RunFolder):
             self.write_json(self.map_summary, summary)
         return summary
 
-    def train_tiles(self, data: str | Path | None = None, sequence: str = "00",
+    @classmethod
+    def map(cls, data: str | Path, out: str | Path | None = None, config: Config | None = None,
+            *, sequence: str = "00", dataloader: str | None = None,
+            reader: dict | None = None, resume: bool = False, overwrite: bool = False,
+            force: bool = False, max_scans: int | None = None, odometry: str | None = None,
+            device: str | None = None, workers: int | None = None,
+            ray_address: str | None = None, storage: str | Path | None = None,
+            progress: bool = True, callbacks=()) -> tuple[Run, dict]:
+        """Map ``data`` into a run folder, as ``panomap map`` does; returns the run and its
+        summary (also RUN/map_summary.json).
+
+        A new run in ``out`` (default ``results/<time>/``) with ``config`` (default the
+        defaults), or, with ``resume``, the run in ``out`` continued on its own config.yaml
+        (``config`` must then be None; a tiled run also maps scans that arrived since, up to
+        ``max_scans``). ``config.tiles.size_m`` trains tiles, in this process or as ``workers``
+        Ray tasks; ``odometry="kiss-icp"`` estimates the poses into the run first. ``reader``
+        holds a recording's options (topic, frames). ``callbacks`` join the trainer's, or are
+        a function of the run that makes them (the live view is one).
+        """
+        from panomap.run.mapping import map_run
+
+        return map_run(cls, Path(data), Path(out) if out is not None else None, config,
+                       sequence, dataloader, reader, resume, overwrite, force, max_scans,
+                       odometry, device, workers, ray_address,
+                       Path(storage) if storage is not None else None, progress, callbacks)
+
+    def train_tiles(self, data: str | Path | None = None, sequence: str | None = None,
                     dataloader: str | None = None, device: str | None = None,
                     resume: bool = False, workers: int | None = None,
                     ray_address: str | None = None, storage: str | Path | None = None,
                     progress: bool = True, **kwargs) -> dict:
         """Train a tiled map (``tiles.size_m`` of the config), in this process or as ``workers``
         Ray tasks; writes tiles.json, one folder per tile and map_summary.json. ``resume``
-        continues the run's own tile index and maps keyframes that arrived since."""
+        continues the run's own tile index and maps keyframes that arrived since. The data,
+        sequence and dataloader default to those run.json records."""
         from panomap.device import pick_device
         from panomap.tiles.runner import map_tiled
 
-        cfg = self.config
+        cfg, info = self.config, self._data_info()
         data = data if data is not None else self.data_path
+        sequence = sequence or info.get("sequence") or "00"
+        dataloader = dataloader if dataloader is not None else info.get("dataloader")
         dev = str(pick_device(device or cfg.train.device))
-        return map_tiled(cfg, Path(data), self.root, dev, sequence, dataloader, resume=resume,
-                         workers=workers, ray_address=ray_address,
-                         storage=Path(storage) if storage is not None else None,
-                         progress=progress, **kwargs)
+        summary = map_tiled(cfg, Path(data), self.root, dev, sequence, dataloader, resume=resume,
+                            workers=workers, ray_address=ray_address,
+                            storage=Path(storage) if storage is not None else None,
+                            progress=progress, **kwargs)
+        summary["device"] = dev
+        self.write_json(self.map_summary, summary)
+        return summary
 
     def mesh(self, mesh_cfg=None, device: str | None = None, progress: bool = True):
         """Write RUN/mesh/scene.ply; returns the :class:`panomap.mesh.scene_mesh.SceneMesh`."""
@@ -80,7 +112,7 @@ class Run(RunFolder):
 
         self.require_model()
         cfg = mesh_cfg if mesh_cfg is not None else self.config.mesh
-        return mesh_scene(self._scene(device), cfg, self.mesh_path, progress=progress)
+        return mesh_scene(self.scene_map(device), cfg, self.mesh_path, progress=progress)
 
     def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
                  device: str | None = None) -> dict:
@@ -92,7 +124,7 @@ class Run(RunFolder):
             raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
                             "first.")
         cfg = eval_cfg if eval_cfg is not None else self.config.eval
-        out = evaluate_scene(self._scene(device), self.scene_model, self.mesh_path,
+        out = evaluate_scene(self.scene_map(device), self.scene_model, self.mesh_path,
                              self.ground_truth(gt), cfg)
         self.write_json(self.metrics, out)
         return out
@@ -113,7 +145,7 @@ class Run(RunFolder):
             import torch
 
             torch.set_num_threads(cfg.train.num_threads)
-        return run_instances(self.root, dataset if dataset is not None else self.dataset(),
+        return run_instances(self, dataset if dataset is not None else self.dataset(),
                              cfg.instance, cfg.sampling.keyframe_every, cars=cars,
                              progress=progress, device=pick_device(device or cfg.train.device))
 
@@ -152,8 +184,10 @@ class Run(RunFolder):
         return render_ply(self.mesh_path, out or self.render_path("scene"),
                           title or f"semantic mesh: {self.root}")
 
-    def _scene(self, device: str | None):
+    def scene_map(self, device: str | None = None):
+        """The trained map, tiled or not (a :class:`panomap.scene.MapQuery`), on the run's
+        device unless given one."""
         from panomap.device import pick_device
-        from panomap.scene import SceneMap
+        from panomap.tiles.load import load_map
 
-        return SceneMap.load(self.root, pick_device(device or self.config.train.device))
+        return load_map(self.root, pick_device(device or self.config.train.device))

@@ -50,15 +50,8 @@ class SceneMap:
     def load(cls, run_dir: str | Path, device: torch.device | str | None = None) -> SceneMap:
         """Load ``RUN/scene_model.safetensors``; the device defaults to the CPU (no CUDA call).
 
-        A tiled run (``RUN/tiles.json``) gives a :class:`panomap.tiles.tiled_map.TiledSceneMap`
-        instead, which answers the same queries with the tiles blended into one field.
+        One model: ``panomap.tiles.load_map`` loads a tiled run or an untiled one.
         """
-        from panomap.tiles.index import is_tiled_run
-
-        if is_tiled_run(run_dir):
-            from panomap.tiles.tiled_map import TiledSceneMap
-
-            return TiledSceneMap.load(run_dir, device)
         path = Path(run_dir) / SCENE_MODEL_NAME
         blob = load_state(path, ("model_config", "state_dict", "normalizer", "map_xyz_m",
                                  "map_train_ids"))

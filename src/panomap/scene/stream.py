@@ -1,8 +1,8 @@
 """From the LiDAR stream to training keyframes.
 
 Every ``keyframe_every``-th scan is a keyframe. Before it is used, returns outside the sensor's
-range window, outliers (raw 1) and moving objects (raw 252-259) are removed (panomap.io.preprocess,
-shared with the TSDF baseline); normals are
+range window, outliers (raw 1) and moving objects (raw 252-259) are removed
+(panomap.scene.preprocess, shared with the TSDF baseline); normals are
 estimated per scan with Open3D in the sensor frame and oriented towards the sensor (so the SDF
 gradient, which points into free space, should agree with them); points outside the
 normalisation bounds are dropped and counted. Unlabelled scans train geometry only (label 0).
@@ -18,8 +18,8 @@ from scipy.spatial import cKDTree
 
 from panomap.config import DataConfig, SamplingConfig
 from panomap.io.base import Dataset, Scan
-from panomap.io.preprocess import scan_train_ids, thinned, usable_scan
 from panomap.scene.normalize import Normalizer
+from panomap.scene.preprocess import scan_train_ids, thinned, usable_scan
 
 
 @dataclass

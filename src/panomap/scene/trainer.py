@@ -18,7 +18,6 @@ import torch
 
 from panomap.config import Config
 from panomap.io.base import Dataset
-from panomap.io.preprocess import keyframe_indices
 from panomap.io.voxels import voxel_keys
 from panomap.scene.checkpoint import (
     CHECKPOINT_NAME,
@@ -34,6 +33,7 @@ from panomap.scene.checkpoint import (
 from panomap.scene.losses import scene_loss
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
+from panomap.scene.preprocess import keyframe_indices
 from panomap.scene.replay import FIELDS as REPLAY_FIELDS
 from panomap.scene.replay import ReplayMemory
 from panomap.scene.sampling import Pool, Sampler

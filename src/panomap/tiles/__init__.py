@@ -6,6 +6,6 @@
 - :mod:`panomap.tiles.train`: one tile trained by the ordinary Trainer.
 - :mod:`panomap.tiles.runner`: the whole job, one tile at a time or on Ray
   (:mod:`panomap.tiles.ray_runner`, the ``panomap[ray]`` extra).
-- :mod:`panomap.tiles.tiled_map`: :class:`TiledSceneMap`, what ``SceneMap.load`` returns for a
-  tiled run.
+- :mod:`panomap.tiles.tiled_map`: :class:`TiledSceneMap`, a tiled run's map.
+- :mod:`panomap.tiles.load`: ``load_map``, a run's map whether tiled or not.
 """

@@ -11,7 +11,6 @@ a tile that was cut off mid-way continues from its own checkpoint.
 from __future__ import annotations
 
 import gc
-import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -19,9 +18,8 @@ from pathlib import Path
 from panomap.config import Config
 from panomap.errors import ConfigError
 from panomap.io import open_dataset
-from panomap.io.atomic import atomic_write_text
-from panomap.io.preprocess import keyframe_indices
 from panomap.scene.checkpoint import SCENE_MODEL_NAME
+from panomap.scene.preprocess import keyframe_indices
 from panomap.tiles.index import (
     TileIndex,
     is_tiled_run,
@@ -115,10 +113,8 @@ def map_tiled(
 
         run_on_ray(jobs, workers, on_done, ray_address, cfg.tiles.max_retries, train_fn,
                    progress)
-    summary = run_summary(index, trained, new, time.perf_counter() - t0, workers,
-                          cfg.tiles.min_points)
-    atomic_write_text(run_dir / "map_summary.json", json.dumps(summary, indent=2, default=float))
-    return summary
+    return run_summary(index, trained, new, time.perf_counter() - t0, workers,
+                       cfg.tiles.min_points)
 
 
 def run_summary(index: TileIndex, trained: list[dict], new_keyframes: int, wall_s: float,

@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from panomap.config import Config
 from panomap.io.base import Dataset
-from panomap.io.preprocess import usable_scan
+from panomap.scene.preprocess import usable_scan
 from panomap.tiles.grid import TileGrid, parse_tile_id, tile_id
 from panomap.tiles.index import TileEntry, TileIndex
 

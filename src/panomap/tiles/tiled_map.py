@@ -1,4 +1,4 @@
-"""Query a tiled map as one field: ``SceneMap.load(RUN)`` returns this for a tiled run.
+"""Query a tiled map as one field: ``panomap.tiles.load_map(RUN)`` returns this for a tiled run.
 
 Each query point is routed to the tile whose core holds it and to the neighbours whose blend
 band reaches it (see :mod:`panomap.tiles.grid`); their SDFs and semantic logits are mixed with

@@ -28,6 +28,8 @@ class LiveView:
     whenever that budget allows. ``log`` keeps (keyframe, triangles, seconds) per refresh.
     """
 
+    summary_name = "viewer"  # Run.map adds summary() to map_summary.json under this key
+
     def __init__(self, server, mesh_cfg: MeshConfig, every: int = 5, budget: float = 0.10,
                  title: str = "panomap map"):
         self.server, self.mesh_cfg, self.every, self.budget = server, mesh_cfg, every, budget

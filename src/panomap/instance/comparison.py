@@ -12,7 +12,7 @@ import numpy as np
 
 from panomap.instance.box import CarBox
 from panomap.io.atomic import atomic_write
-from panomap.viz.render import decimate
+from panomap.mesh.decimate import decimate
 
 
 def _triangles(mesh, box: CarBox, max_faces: int) -> np.ndarray:

@@ -1,5 +1,8 @@
 """A run folder to the viewer's :class:`ViewScene`: every layer the run has files for.
 
+It lives in ``run/`` because it reads a run: the viewer (``panomap.viz.viewer``) draws scenes
+and knows no run folder.
+
 Reads, through :class:`panomap.Run`'s layout, the semantic mesh (required), the panoptic mesh
 with the instances (when ``panomap instances`` ran), the scene model's map points (the replay
 memory), the loss history, and the trajectory from the data the run records (or ``data``).
@@ -13,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from panomap.errors import DataError
-from panomap.run import Run
+from panomap.run.stages import Run
 from panomap.viz.viewer.scene import (
     ViewScene,
     add_cars,
@@ -61,7 +64,7 @@ def load_cars(run: Run, pan) -> list[dict]:
 
 def trajectory(dataset, keyframe_every: int, max_scans: int | None):
     """Sensor positions of every scan and of the keyframes (the trainer's choice of scans)."""
-    from panomap.io.preprocess import keyframe_indices
+    from panomap.scene.preprocess import keyframe_indices
 
     poses = np.asarray(dataset.poses)
     positions = poses[:, :3, 3]

@@ -1,0 +1,85 @@
+"""``map --odometry kiss-icp``: estimate the poses into the run folder, then map with them.
+
+The trajectory goes to RUN/poses_kitti.txt and RUN/poses_tum.txt, and the map is trained on the
+poses as read back from RUN/poses_kitti.txt, which is what every later stage reads (run.json
+records ``"poses": "kiss-icp"``; see :meth:`panomap.run.Run.dataset`). A resumed run whose folder
+already holds the trajectory reuses it, so resuming never re-estimates (and so never
+moves) the poses the checkpoint was trained on. When the data carry poses of their own, the
+estimate starts at their first pose (KISS-ICP's own first pose is the identity), which puts the
+map in the data's world frame and lets it be scored against that frame's ground truth.
+
+:mod:`panomap.odometry` turns scans into poses; this module owns where a run keeps them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from panomap.errors import ConfigError, DataError, PanomapError
+from panomap.io.poses import orthonormal_poses, read_kitti_poses, write_kitti_poses, write_tum_poses
+from panomap.odometry.kiss import SCAN_PERIOD_S, estimate_poses
+from panomap.odometry.scans import PosedScans, open_unposed
+
+if TYPE_CHECKING:
+    from panomap.run.folder import RunFolder
+
+METHODS = ("kiss-icp",)
+
+
+def write_trajectory(folder: RunFolder, poses: np.ndarray,
+                     times: np.ndarray | None) -> list[Path]:
+    """``poses_kitti.txt`` (3x4 rows) and ``poses_tum.txt`` (t x y z qx qy qz qw) in the run."""
+    t = times[: len(poses)] if times is not None else np.arange(len(poses)) * SCAN_PERIOD_S
+    write_kitti_poses(folder.poses_kitti, poses)
+    write_tum_poses(folder.poses_tum, t, poses)
+    return [folder.poses_kitti, folder.poses_tum]
+
+
+def read_trajectory(folder: RunFolder) -> np.ndarray:
+    """The poses a run's map used after ``map --odometry``: RUN/poses_kitti.txt as every text-pose
+    reader reads a KITTI file (rotations made orthonormal). Training reads them back this way
+    too, so the map, a resume and every later stage use the same bits."""
+    path = folder.poses_kitti
+    if not path.is_file():
+        raise DataError(f"{path}: does not exist, though the run's run.json says its map used "
+                        "estimated poses; map the run again with --odometry kiss-icp.")
+    return orthonormal_poses(read_kitti_poses(path), path)[0]
+
+
+def first_pose(data: Path, sequence: str, dataloader: str | None, options: dict) -> np.ndarray:
+    """The data's own first pose, or the identity when they have none."""
+    from panomap.io import open_dataset
+
+    try:
+        return open_dataset(data, sequence=sequence, dataloader=dataloader, **options).poses[0]
+    except PanomapError:  # no poses (the usual case here): the unposed reader says what is wrong
+        return np.eye(4)
+
+
+def odometry_dataset(folder: RunFolder, data: Path, method: str = "kiss-icp",
+                     sequence: str = "00", dataloader: str | None = None,
+                     options: dict | None = None, progress: bool = True,
+                     reuse: bool = False) -> PosedScans:
+    """The scans of ``data`` posed by ``method``, the trajectory written to the run folder (its
+    config's odometry section and ``data.max_scans`` apply); with ``reuse`` (a resumed run) the
+    trajectory already there is read instead of estimated."""
+    if method not in METHODS:
+        raise ConfigError(f"--odometry {method}: unknown; choose {', '.join(METHODS)}.")
+    cfg = folder.config
+    options = options or {}
+    scans = open_unposed(Path(data), sequence, dataloader, **options)
+    count = len(scans) if cfg.data.max_scans is None else min(cfg.data.max_scans, len(scans))
+    if reuse and folder.poses_kitti.is_file():
+        poses = read_trajectory(folder)
+        if len(poses) != count:
+            raise DataError(f"{folder.poses_kitti}: holds {len(poses)} poses for the {count} "
+                            "scans mapped; remove it to estimate them again.")
+        return PosedScans(scans, poses)
+    anchor = first_pose(Path(data), sequence, dataloader, options)
+    poses = anchor @ estimate_poses(scans, cfg.odometry, count, progress)
+    write_trajectory(folder, poses, getattr(scans, "times", None))
+    # The poses as the file holds them (10 digits), the very bits later stages will read.
+    return PosedScans(scans, read_trajectory(folder))
