@@ -1,4 +1,4 @@
-# A short two-tile run of the tiny city (BENCHMARKS.md "City scale"); merged onto cpu.yaml.
+# A short two-tile run of the tiny city (docs/benchmarks-log/scale.md); merged onto cpu.yaml.
 model: {num_frequencies: 32, hidden_dim: 64, num_hidden_layers: 3, semantic_hidden_dim: 64, semantic_num_hidden_layers: 2}
 sampling: {keyframe_every: 3, surface_points_per_iter: 2048, instance_points_per_iter: 256, off_surface_points_per_iter: 2048, keyframe_voxel_size_m: 0.1, replay_points_per_voxel: 2}
 loss: {eikonal_points_per_iter: 512}

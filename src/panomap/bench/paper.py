@@ -67,7 +67,7 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
     from panomap.bench.tables import build_tables, to_csv, to_markdown
 
     # One thread: on a shared 2-core machine a second OpenMP thread mostly spin-waits
-    # (BENCHMARKS.md "Training throughput").
+    # (docs/benchmarks-log/speed.md "Training throughput").
     torch.set_num_threads(1)
     settings = settings or (QUICK if quick else FULL)
     con = Console()

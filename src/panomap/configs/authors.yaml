@@ -1,7 +1,7 @@
 # After the authors' released code (github liangyongshi/city_siren, commit 44c4b57), whose
 # settings differ from the paper's text. Each value names where it was read; README "authors.yaml"
 # lists what panomap cannot express. A GPU setting: `panomap bench paper` runs it on the CPU with
-# 4096 surface points per iteration and the same ratios (see BENCHMARKS.md "Paper tables").
+# 4096 surface points per iteration and the same ratios (see docs/benchmarks-log/quality.md "Paper tables").
 #
 # Units: the authors normalise KITTI 05 with fixed constants (dataio.py PointCloud,
 # fix_coordiante: coord_max - coord_min = 311.139 + 241.779 = 552.918 m onto [-1, 1]), so one

@@ -1,6 +1,6 @@
 # The previous default (until 2026-12-16): the paper's Fourier MLP made fast on a 2-core CPU.
 # Like every config file it lists what differs from the defaults (configs/cpu.yaml), here every
-# field it sets. See BENCHMARKS.md "Speed" for what each change costs and buys. Same losses and
+# field it sets. See docs/benchmarks-log/speed.md for what each change costs and buys. Same losses and
 # samplers as paper.yaml; smaller batches and network, the semantic head
 # only on the surface points, the eikonal term on a subset of off-surface points, and a final
 # consolidation pass over the replay memory instead of many iterations per keyframe.

@@ -1,18 +1,18 @@
 """Completing a partially seen car with the prior: a MAP fit of its latent code (eq. 10).
 
 The car's points go into its box frame and the unit cube, where they are SDF = 0 samples. Beyond
-the paper, and optional (off by default: it did not measurably help, see BENCHMARKS.md), points
+the paper, and optional (off by default: it did not measurably help), points
 on the sensor rays in front of each hit are free space and must have SDF >= 0 (a hinge).
 The fit starts from the training code that explains the points best, runs Adam on z with the
 decoder frozen, and is done for both headings of the box (the 180-degree ambiguity). The heading
 whose surface lies nearest the points, in metres (the residual below), wins: the fit's loss is in
-the corrected cube's units, with the mirrored points and the penalties in it. On 84 held-out
-cars the two disagreed on 10 (9 of the 12 sedans), and the residual's heading was the closer
-completion on 8 (BENCHMARKS.md). A box cut off at the sensor's top beam is also tried taller.
-There the loss chooses the height: the extra height is where nothing was seen, so the residuals
-barely differ and the prior's term in the loss has to decide. Points just below the ground are
-free space (:mod:`panomap.instance.ground`). Each candidate is meshed by marching cubes on the
-unit cube and mapped back to the world.
+the corrected cube's units, with the mirrored points and the penalties in it, and it can prefer
+the wrong end of a car it fits tightly (``benchmarks/prior_generalisation.py eval --select-by``
+compares the two; BENCHMARKS.md "Instances"). A box cut off at the sensor's top beam is also
+tried taller. There the loss chooses the height: the extra height is where nothing was seen,
+so the residuals barely differ and the prior's term in the loss has to decide. Points just below
+the ground are free space (:mod:`panomap.instance.ground`). Each candidate is meshed by
+marching cubes on the unit cube and mapped back to the world.
 
 Detected boxes are wrong by a few degrees, decimetres and per cent, so the fit also refines a
 small pose correction of the box (yaw, a shift and an isotropic scale, :class:`PoseCorrection`)

@@ -3,7 +3,8 @@
 The box's floor is the ground. Nothing of a car is below it, so points a little below the floor,
 across the footprint, are free space for the fit (a hinge, as for the sensor rays). Without them
 the prior can sink a shape it does not know into the ground and leave its underside, a quarter
-of a car's surface and never seen, a decimetre off (BENCHMARKS.md).
+of a car's surface and never seen, far off (``benchmarks/prior_generalisation.py eval
+--no-ground`` measures it; BENCHMARKS.md "Instances").
 
 A vehicle can be taller than the sensor sees. A box fitted to a car's points ends at its
 highest point. The HDL-64E's highest beam points 2 degrees up, so from 1.73 m and 5 m away
@@ -14,7 +15,8 @@ cargo box's unseen top is wrong by decimetres.
 
 The points say when this can happen: the highest of them lie on the sensor's top beam, and on a
 vertical wall, so the surface goes on above it. (Where the highest hits curve into a roof, as on
-a van, the top was all but seen: trying taller boxes there made vans worse, BENCHMARKS.md.) Such
+a van, the top was all but seen: trying taller boxes there made vans worse, as
+``benchmarks/prior_generalisation.py eval --no-height`` shows.) Such
 a box becomes several boxes, each standing on the same floor and taller by one of ``extra_m``,
 and the fit keeps the one with the lowest fit loss. (The points cannot choose: the extra height
 is where nothing was seen, so it is the prior's term in the loss that decides.) The choice uses
@@ -31,7 +33,8 @@ from panomap.scene.stream import estimate_normals
 TOP_BEAM_TOLERANCE_DEG = 0.25  # beam spacing near the HDL-64E's top is ~0.4 deg
 TOP_BAND_M = 0.1  # the highest hits: this far below the highest one
 # A wall within 3 degrees of vertical. Measured medians of |n_z| over the top band: box trucks
-# 0.02-0.04; vans, whose sides lean in towards the roof, 0.065-0.20 (BENCHMARKS.md).
+# 0.02-0.04; vans, whose sides lean in towards the roof, 0.065-0.20 (`benchmarks/
+# prior_generalisation.py censoring` measures them).
 WALL_MAX_NZ = 0.05
 NORMAL_NEIGHBOURS = 30
 NORMAL_RADIUS_M = 0.5  # wide enough that the 30 nearest neighbours decide, as on dense car hits

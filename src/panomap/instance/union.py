@@ -9,7 +9,8 @@ ball-pivoting mesh of those points (normals towards the sensor, or its mirror im
 lying on a sensor ray more than ``carve_margin_m`` in front of that ray's hit are dropped. Where
 nothing was seen, the prior's surface stays. The result is the union of two meshes, not one
 closed surface. (Pulling the prior's vertices onto the points instead, keeping its topology,
-gained a fifth as much: BENCHMARKS.md.)
+gained less: ``benchmarks/prior_generalisation.py eval --union-m`` measures the union;
+docs/benchmarks-log/instances.md has both.)
 """
 
 from __future__ import annotations

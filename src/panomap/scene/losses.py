@@ -35,7 +35,7 @@ _AXES = torch.eye(3)
 
 def fd_gradient(model: SceneModel, p_unit: torch.Tensor, step_m: float) -> torch.Tensor:
     """Central-difference gradient of F w.r.t. world metres at ``p_unit`` (M,3): six plain
-    forward passes instead of a double backward through the grid (BENCHMARKS.md "Hash grid")."""
+    forward passes instead of a double backward through the grid (`benchmarks/hash_grid.py`)."""
     h = step_m / float(model.half_extent_m)
     e = _AXES.to(p_unit) * h
     probes = torch.cat([p_unit + e[i] for i in range(3)] + [p_unit - e[i] for i in range(3)])

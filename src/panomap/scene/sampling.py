@@ -146,7 +146,8 @@ class Sampler:
         if c.ray_behind_samples:
             # Behind the near band, down to ray_behind_m: inside the object, negative. Without
             # them the field turns positive again a few decimetres under a road and meshes a
-            # second, downward-facing sheet there (BENCHMARKS.md "Ray samples").
+            # second, downward-facing sheet there (docs/benchmarks-log/quality.md, "Geometric
+            # fidelity").
             lo = 2.0 * c.ray_near_sigma_m
             depth = lo + rng.random((len(hit), c.ray_behind_samples)) * max(c.ray_behind_m - lo,
                                                                              0.0)
