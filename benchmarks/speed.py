@@ -72,7 +72,7 @@ def export_scans(data: Path, out: Path, keyframes_only: bool) -> int:
     from panomap.baseline.tsdf import keyframe_points
     from panomap.config import Config
     from panomap.io import open_dataset
-    from panomap.io.preprocess import keyframe_indices
+    from panomap.scene.preprocess import keyframe_indices
 
     cfg = Config()
     ds = open_dataset(data)

@@ -16,7 +16,7 @@ from panomap.config.section import Section
 class MeshConfig(Section):
     """Marching cubes on the paper's anisotropic grid (see panomap.mesh)."""
 
-    resolution_m: float = Field(0.2, gt=0.0, description="Marching-cubes cell size.")
+    resolution_m: float = Field(0.1, gt=0.0, description="Marching-cubes cell size.")
     color_by: Literal["nearest", "field", "height", "normal"] = Field(
         "nearest", description="Vertex class: nearest labelled map point, or the semantic head; "
         "or no class, coloured by height or normal (a map without labels falls back to height)."
@@ -28,7 +28,7 @@ class MeshConfig(Section):
     )
     z_pad_cells: int = Field(2, ge=0, description="Cells added below Z_min and above Z_max.")
     mask_distance_m: float | None = Field(
-        0.5, gt=0.0, description="Mesh only cells this close to a map point; None = everywhere."
+        0.2, gt=0.0, description="Mesh only cells this close to a map point; None = everywhere."
     )
     tile_cells: int = Field(128, ge=8, description="x/y tile size; bounds the memory.")
     query_chunk_points: int = Field(262_144, ge=1024)
@@ -105,6 +105,16 @@ class InstanceConfig(Section):
     adapt_anchor_weight: float = Field(
         0.3, ge=0.0, description="Weight holding the adapted SDF to the prior's away from the "
         "points.")
+    adapt_surface_points: int = Field(1500, ge=1, description="Observed points per adaptation "
+                                      "step (their mirror images come on top).")
+    adapt_free_points: int = Field(1500, ge=1, description="Free-space samples per step.")
+    adapt_anchor_points: int = Field(1500, ge=1, description="Prior-anchor samples per step.")
+    adapt_free_weight: float = Field(1.0, ge=0.0, description="Weight of the free-space hinge.")
+    adapt_anchor_clear: float = Field(
+        0.04, gt=0.0, description="Anchors lie this far (unit-cube units, ~0.2 m on a 4.5 m "
+        "car) from any observed point.")
+    adapt_free_range: tuple[float, float] = Field(
+        (0.02, 0.3), description="Free-space samples' unit-cube distances before each hit.")
 
 
 class PriorConfig(Section):
