@@ -55,7 +55,7 @@ for device in ("cuda", "cpu"):
     rows += query_rates(run, 2_000_000 if device == "cuda" else 500_000, device)
     rows += train_rates(20, device)
 print("| measurement | per second |\n|---|---:|")
-for name, rate in rows:
+for name, rate, _ in rows:
     if "torch reference" not in name and "2 threads" not in name:
         print(f"| {name} | {rate:,.0f} |", flush=True)
 print("\n| panomap mesh (small city) | wall s |\n|---|---:|")

@@ -114,10 +114,10 @@ def query_rates(run: Path, n: int = 1_000_000, device: str = "cpu") -> list[tupl
         use_threads(threads)
         scene.model.encoding.use_kernels = kernels
         scene.sdf(pts[:50_000])  # warm up (and compile the kernels once)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         scene.sdf(pts)
         rows.append((_label("SceneMap.sdf", device, threads, kernels),
-                     n / (time.perf_counter() - t0)))
+                     n / (time.perf_counter() - t0), n / (time.process_time() - c0)))
     scene.model.encoding.use_kernels = True
     return rows
 
@@ -153,10 +153,10 @@ def train_rates(steps: int = 30, device: str = "cpu") -> list[tuple[str, float]]
         model = SceneModel(cfg.model, norm.half_extent_m).to(device)
         model.encoding.use_kernels = kernels
         opt = torch.optim.Adam(model.parameters(), lr=cfg.train.learning_rate, fused=True)
-        surf, spent = 0, 0.0
+        surf, spent, cpu = 0, 0.0, 0.0
         for i in range(steps + 2):  # two warm-up steps
             b = sampler.sample(pool, lo, hi, rng)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             t = [torch.from_numpy(x).to(device) for x in (b.surf_xyz, b.surf_normal,
                                                           b.surf_label, b.off_xyz, b.ray_xyz,
                                                           b.ray_target_m)]
@@ -168,8 +168,10 @@ def train_rates(steps: int = 30, device: str = "cpu") -> list[tuple[str, float]]
                 torch.cuda.synchronize()
             if i >= 2:
                 spent += time.perf_counter() - t0
+                cpu += time.process_time() - c0
                 surf += len(b.surf_xyz)
-        rows.append((_label("training", device, threads, kernels), surf / spent))
+        rows.append((_label("training (surface points)", device, threads, kernels),
+                     surf / spent, surf / cpu))
     return rows
 
 
@@ -221,9 +223,9 @@ def main() -> None:
     print(f"\nmap: {summary['keyframes']} keyframes, {summary['iterations']} steps on "
           f"{summary.get('threads', '?')} thread(s), {summary.get('surface_points_per_s', 0):,.0f}"
           " surface points/s", flush=True)
-    print("\n| measurement | per second |\n|---|---:|")
-    for name, rate in query_rates(run, device=a.device) + train_rates(device=a.device):
-        print(f"| {name} | {rate:,.0f} |", flush=True)
+    print("\n| measurement | per wall second | per CPU second |\n|---|---:|---:|")
+    for name, rate, per_cpu in query_rates(run, device=a.device) + train_rates(device=a.device):
+        print(f"| {name} | {rate:,.0f} | {per_cpu:,.0f} |", flush=True)
     if a.eval:
         child([*PANOMAP, "eval", str(run), *sets])
         m = json.loads((run / "metrics.json").read_text())
