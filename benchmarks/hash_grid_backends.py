@@ -45,150 +45,14 @@ HALF_EXTENT_M = 100.0
 MIN_MEASURE_S = 0.4  # calls per measurement are chosen so one measurement lasts about this
 
 # Warp worker: same corner order, float32 arithmetic and hash as the reference (the hash in
-# uint32, which leaves the bits under the 2^16 mask as int64 does). Explicit adjoint kernel with
-# atomic adds, because wp.Tape's replayed adjoint measured 8x slower than the forward here.
-WARP_WORKER = r'''
-import json, sys, time
-import numpy as np
-import warp as wp
-d = sys.argv[1]
-wp.config.quiet, wp.config.kernel_cache_dir = True, d + "/warpcache"  # cold: count the compile
-t0 = time.perf_counter()
-wp.init()
-P1, P2 = wp.constant(wp.uint32(2654435761)), wp.constant(wp.uint32(805459861))
-
-@wp.func
-def axis(v: float, r: int, bit: int):  # node index and weight of one corner along one axis
-    x = (wp.clamp(v, -1.0, 1.0) + 1.0) * (0.5 * float(r))
-    lo = wp.min(wp.floor(x), float(r - 1))  # the far face stays in the last cell
-    return int(lo) + bit, wp.where(bit == 1, x - lo, 1.0 - (x - lo))
-
-@wp.func
-def corner(q: wp.vec3, r: int, dense: int, mask: int, c: int):  # c: x slowest, z fastest
-    ix, wx = axis(q[0], r, (c >> 2) & 1)
-    iy, wy = axis(q[1], r, (c >> 1) & 1)
-    iz, wz = axis(q[2], r, c & 1)
-    row = ix + (r + 1) * (iy + (r + 1) * iz)
-    if dense == 0:
-        row = int((wp.uint32(ix) ^ (wp.uint32(iy) * P1) ^ (wp.uint32(iz) * P2)) & wp.uint32(mask))
-    return row, (wx * wy) * wz
-
-@wp.kernel
-def encode(p: wp.array(dtype=wp.vec3), table: wp.array2d(dtype=float), res: wp.array(dtype=int),
-           dense: wp.array(dtype=int), mask: int, out: wp.array2d(dtype=float)):
-    i, lev = wp.tid()
-    base = lev * (mask + 1)
-    f0 = float(0.0)
-    f1 = float(0.0)
-    for c in range(8):
-        row, w = corner(p[i], res[lev], dense[lev], mask, c)
-        f0 += w * table[base + row, 0]
-        f1 += w * table[base + row, 1]
-    out[i, 2 * lev] = f0
-    out[i, 2 * lev + 1] = f1
-
-@wp.kernel
-def table_grad(p: wp.array(dtype=wp.vec3), g: wp.array2d(dtype=float), res: wp.array(dtype=int),
-               dense: wp.array(dtype=int), mask: int, grad: wp.array2d(dtype=float)):
-    i, lev = wp.tid()
-    base = lev * (mask + 1)
-    for c in range(8):
-        row, w = corner(p[i], res[lev], dense[lev], mask, c)
-        wp.atomic_add(grad, base + row, 0, w * g[i, 2 * lev])
-        wp.atomic_add(grad, base + row, 1, w * g[i, 2 * lev + 1])
-
-arr = {k: np.load(f"{d}/{k}.npy") for k in ("p", "table", "g", "res", "dense")}
-p, g = wp.array(arr["p"], dtype=wp.vec3), wp.array(arr["g"], dtype=float)
-table = wp.array(arr["table"], dtype=float)
-res, dense = wp.array(arr["res"].astype(np.int32)), wp.array(arr["dense"].astype(np.int32))
-mask, dim = int(arr["table"].shape[0] // len(arr["res"])) - 1, (len(arr["p"]), len(arr["res"]))
-out, grad = wp.zeros(arr["g"].shape, dtype=float), wp.zeros(arr["table"].shape, dtype=float)
-
-def fwd():
-    wp.launch(encode, dim=dim, inputs=[p, table, res, dense, mask, out])
-
-def step():
-    fwd()
-    grad.zero_()
-    wp.launch(table_grad, dim=dim, inputs=[p, g, res, dense, mask, grad])
-
-step()
-np.save(f"{d}/out.npy", out.numpy()), np.save(f"{d}/grad.npy", grad.numpy())
-print(json.dumps({"first_s": time.perf_counter() - t0}), flush=True)
-for line in sys.stdin:  # "fwd|step CALLS" -> {"wall": s, "cpu": s}
-    kind, calls = line.split()
-    w0, c0 = time.perf_counter(), time.process_time()
-    for _ in range(int(calls)):
-        (fwd if kind == "fwd" else step)()
-    print(json.dumps({"wall": time.perf_counter() - w0, "cpu": time.process_time() - c0}),
-          flush=True)
-'''
+# uint32, which leaves the bits under the 2^16 mask as int64 does). An explicit adjoint kernel
+# with atomic adds: a first try with wp.Tape's generated adjoint ran 8x slower than the forward
+# on this box (this kernel: ~3x). Two features per level, as the default preset.
+WARP_WORKER = Path(__file__).with_name("hash_grid_backends") / "warp_worker.py"
 
 # C++/OpenMP: the forward splits the points; the backward splits the levels over the threads,
 # so each thread scatters into its own rows of the gradient and needs no atomics.
-CPP_SRC = r"""
-#include <torch/extension.h>
-#include <algorithm>
-#include <cmath>
-static inline void corners(const float* q, int64_t r, bool dense, int64_t mask, int64_t* rows,
-                           float* w) {
-  const float s = 0.5f * (float)r;
-  int64_t i[3]; float f[3];
-  for (int a = 0; a < 3; ++a) {
-    const float x = (std::min(std::max(q[a], -1.f), 1.f) + 1.f) * s;
-    const float lo = std::min(std::floor(x), (float)(r - 1));  // far face stays in last cell
-    i[a] = (int64_t)lo; f[a] = x - lo;
-  }
-  for (int c = 0; c < 8; ++c) {  // x slowest, z fastest, as the reference
-    const int64_t x = i[0] + (c >> 2 & 1), y = i[1] + (c >> 1 & 1), z = i[2] + (c & 1);
-    rows[c] = dense ? x + (r + 1) * (y + (r + 1) * z)
-                    : (x ^ (y * 2654435761LL) ^ (z * 805459861LL)) & mask;
-    const float wx = c & 4 ? f[0] : 1.f - f[0], wy = c & 2 ? f[1] : 1.f - f[1];
-    w[c] = (wx * wy) * (c & 1 ? f[2] : 1.f - f[2]);
-  }
-}
-torch::Tensor encode(torch::Tensor p, torch::Tensor table, torch::Tensor res, torch::Tensor dense,
-                     int64_t mask, int64_t nt) {
-  const int64_t n = p.size(0), L = res.size(0), F = table.size(1);
-  auto out = torch::empty({n, L * F}, p.options());
-  const float *P = p.data_ptr<float>(), *T = table.data_ptr<float>();
-  const int64_t* R = res.data_ptr<int64_t>(); const uint8_t* D = dense.data_ptr<uint8_t>();
-  float* O = out.data_ptr<float>();
-  #pragma omp parallel for num_threads(nt) schedule(static)
-  for (int64_t i = 0; i < n; ++i) {
-    int64_t rows[8]; float w[8];
-    for (int64_t l = 0; l < L; ++l) {
-      corners(P + 3 * i, R[l], D[l], mask, rows, w);
-      for (int64_t f = 0; f < F; ++f) {
-        float acc = 0.f;
-        for (int c = 0; c < 8; ++c) acc += w[c] * T[(l * (mask + 1) + rows[c]) * F + f];
-        O[(i * L + l) * F + f] = acc;
-      }
-    }
-  }
-  return out;
-}
-torch::Tensor table_grad(torch::Tensor p, torch::Tensor g, torch::Tensor res, torch::Tensor dense,
-                         int64_t mask, int64_t F, int64_t nt) {
-  const int64_t n = p.size(0), L = res.size(0);
-  auto grad = torch::zeros({L * (mask + 1), F}, p.options());
-  const float *P = p.data_ptr<float>(), *G = g.data_ptr<float>();
-  const int64_t* R = res.data_ptr<int64_t>(); const uint8_t* D = dense.data_ptr<uint8_t>();
-  float* GT = grad.data_ptr<float>();
-  #pragma omp parallel for num_threads(nt) schedule(static, 1)
-  for (int64_t l = 0; l < L; ++l) {
-    int64_t rows[8]; float w[8];
-    for (int64_t i = 0; i < n; ++i) {
-      corners(P + 3 * i, R[l], D[l], mask, rows, w);
-      for (int64_t f = 0; f < F; ++f) {
-        const float gv = G[(i * L + l) * F + f];
-        for (int c = 0; c < 8; ++c) GT[(l * (mask + 1) + rows[c]) * F + f] += w[c] * gv;
-      }
-    }
-  }
-  return grad;
-}
-"""
+CPP_SRC = Path(__file__).with_name("hash_grid_backends") / "extension.cpp"
 
 # Cold numba compile in a fresh process with an empty cache dir (the in-process first call
 # reads the on-disk cache that earlier runs left, which a new user would not have).
@@ -304,31 +168,44 @@ def main() -> None:
                            "no (numba.cuda = a second kernel)",
                            calls(lambda k, t: enc.forward)))
 
-    # torch.compile: dynamo caches graphs on the function's code object and does not guard on
-    # the thread count that inductor bakes into its C++ kernels, so each (kind, threads) gets a
-    # copy of the wrapper with its own code object, compiled under its own thread count.
-    def ref(x: torch.Tensor) -> torch.Tensor:
-        return enc.reference(x)
+    # torch.compile, twice. As is, int()/bool() of the resolution/dense buffers break the graph
+    # in the level loop and dynamo runs most of the reference eagerly; "fullgraph" runs the same
+    # reference code on a stand-in whose per-level constants are Python values, so no breaks.
+    # Dynamo caches graphs on a function's code object and does not guard on the thread count
+    # that inductor bakes into its C++ kernels, so each (kind, threads) compiles its own copy of
+    # the wrapper (own code object) under its own thread count.
+    static = types.SimpleNamespace(
+        levels=enc.levels, features=enc.features, table_size=enc.table_size, table=table,
+        resolution=[int(r) for r in enc._res_np], dense=[bool(d) for d in enc._dense_np])
+    static.corner_index = lambda ijk, level: HashGridEncoding.corner_index(static, ijk, level)
 
-    def compiled(k: str, t: int) -> Callable[[torch.Tensor], torch.Tensor]:
-        code = ref.__code__.replace(co_name=f"ref_{k}{t}")
-        return torch.compile(types.FunctionType(code, ref.__globals__, code.co_name, None,
-                                                ref.__closure__))
+    def compiled(obj: object, full: bool, tag: str) -> Callable[[torch.Tensor], torch.Tensor]:
+        def ref(x: torch.Tensor) -> torch.Tensor:
+            return HashGridEncoding.reference(obj, x)  # type: ignore[arg-type]
+        code = ref.__code__.replace(co_name=f"ref_{tag}")
+        f = types.FunctionType(code, ref.__globals__, code.co_name, None, ref.__closure__)
+        return torch.compile(f, fullgraph=full)
 
-    tc = calls(compiled)
-    firsts = {}
-    for k, t in tc:
-        use_threads(t)
-        firsts[(k, t)] = seconds(tc[(k, t)])
-    cands.append(Candidate("torch.compile (inductor)", f"{firsts[('fwd', 1)]:.0f} fwd, "
-                           f"{firsts[('step', 1)]:.0f} fwd+bwd", "none (torch); g++ at run time",
-                           "yes (Triton)", tc))
+    for label, obj, full in (("as is", enc, False), ("fullgraph", static, True)):
+        name = f"torch.compile ({label})"
+        tc = calls(lambda k, t, o=obj, fg=full: compiled(o, fg, f"{fg}{k}{t}"))
+        try:
+            firsts = {}
+            for k, t in tc:
+                use_threads(t)
+                firsts[(k, t)] = seconds(tc[(k, t)])
+            cands.append(Candidate(name, f"{firsts[('fwd', 1)]:.1f} fwd, {firsts[('step', 1)]:.1f}"
+                                   " fwd+bwd", "none (torch); g++ at run time", "yes (Triton)", tc))
+        except Exception as e:  # a compile failure is a result, not a crash of the benchmark
+            cands.append(Candidate(name, "-", "none (torch)", "yes (Triton)",
+                                   note=f"failed: {type(e).__name__}"))
+    use_threads(1)
 
     # C++/OpenMP extension, built into a fresh directory so the build seconds are a cold build;
     # -march=native because it is built on the user's machine, as numba compiles for the host.
     t0 = time.perf_counter()
     (tmp / "cpp").mkdir()
-    ext = load_inline("hash_grid_cpp", CPP_SRC, functions=["encode", "table_grad"],
+    ext = load_inline("hash_grid_cpp", CPP_SRC.read_text(), functions=["encode", "table_grad"],
                       extra_cflags=["-O3", "-march=native", "-fopenmp"], extra_ldflags=["-fopenmp"],
                       build_directory=str(tmp / "cpp"))
     t_cpp = time.perf_counter() - t0
@@ -352,7 +229,7 @@ def main() -> None:
     cands.append(Candidate("C++/OpenMP extension", f"{t_cpp:.0f} build (g++, ninja)",
                            "none; g++ + ninja on the user's machine", "no (needs a .cu twin)",
                            calls(lambda k, t: lambda x: CppFn.apply(x, table, t))))
-    checks = {c.name: (c.fns[("fwd", 1)](), c.fns[("step", 1)]()) for c in cands}
+    checks = {c.name: (c.fns[("fwd", 1)](), c.fns[("step", 1)]()) for c in cands if c.fns}
 
     # Warp: a worker in the scratch venv reads the same table, points and gradient from .npy.
     name, gpu = "NVIDIA Warp (CPU)", "yes (same kernel, CUDA)"
@@ -360,7 +237,8 @@ def main() -> None:
         for k, v in {"p": p.numpy(), "table": table.detach().numpy(), "g": g.numpy(),
                      "res": enc._res_np, "dense": enc._dense_np}.items():
             np.save(tmp / f"{k}.npy", v)
-        (tmp / "warp_worker.py").write_text(WARP_WORKER)  # Warp reads kernels from source files
+        # Warp reads its kernels from a source file: a copy beside the inputs
+        (tmp / "warp_worker.py").write_text(WARP_WORKER.read_text())
         proc = subprocess.Popen([a.warp_python, str(tmp / "warp_worker.py"), str(tmp)],
                                 env=dict(os.environ, CUDA_VISIBLE_DEVICES=""), text=True,
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,

@@ -53,11 +53,13 @@ print(len(v), len(t))
 """
 
 
-def child(argv: list[str]) -> dict:
-    """Run a process; its CPU seconds (user + sys) and wall seconds."""
+def child(argv: list[str], src: Path | None = None) -> dict:
+    """Run a process; its CPU seconds (user + sys) and wall seconds. ``src``: run panomap from
+    another checkout's sources instead (PYTHONPATH), to compare two versions in one run."""
+    env = None if src is None else {**os.environ, "PYTHONPATH": str(Path(src).resolve())}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    res = subprocess.run(argv, capture_output=True, text=True)
+    res = subprocess.run(argv, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if res.returncode != 0:
@@ -184,6 +186,8 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], help="panomap --set for map and mesh")
     ap.add_argument("--device", default="cpu", help="cpu or cuda (map, mesh, queries, training)")
     ap.add_argument("--no-baselines", action="store_true", help="Skip the TSDF baselines.")
+    ap.add_argument("--compare-src", type=Path,
+                    help="Another checkout's src/ (an older version): its map and mesh too.")
     a = ap.parse_args()
     work = a.work or Path(tempfile.mkdtemp(prefix="panomap-speed-"))
     load = os.getloadavg()[0]
@@ -199,6 +203,12 @@ def main() -> None:
     stages = {"map": child([*PANOMAP, "map", str(data), "--out", str(run), "--overwrite",
                             "-q", *sets]),
               "mesh": child([*PANOMAP, "mesh", str(run), "-q", *sets])}
+    if a.compare_src is not None:
+        old = work / "run_compare"
+        stages["map (--compare-src)"] = child([*PANOMAP, "map", str(data), "--out", str(old),
+                                               "--overwrite", "-q", *sets], a.compare_src)
+        stages["mesh (--compare-src)"] = child([*PANOMAP, "mesh", str(old), "-q", *sets],
+                                               a.compare_src)
     imports = child([sys.executable, "-c", "import panomap.cli, torch, open3d, numba"])
     if not a.no_baselines:
         stages["tsdf (Open3D, 0.1 m, keyframes)"] = child(
@@ -218,6 +228,11 @@ def main() -> None:
         print(f"| {name} | {r['cpu_s']:.1f} | {r['wall_s']:.1f} | {r['cpu_s'] / ref:.2f} |")
     print(f"| map + mesh | {both:.1f} | "
           f"{stages['map']['wall_s'] + stages['mesh']['wall_s']:.1f} | {both / ref:.2f} |")
+    if a.compare_src is not None:
+        old = [stages[f"{k} (--compare-src)"] for k in ("map", "mesh")]
+        print(f"| map + mesh (--compare-src) | {old[0]['cpu_s'] + old[1]['cpu_s']:.1f} | "
+              f"{old[0]['wall_s'] + old[1]['wall_s']:.1f} | "
+              f"{(old[0]['cpu_s'] + old[1]['cpu_s']) / ref:.2f} |")
     print(f"| (of each command: starting Python and importing) | {imports['cpu_s']:.1f} | "
           f"{imports['wall_s']:.1f} | |")
     print(f"\nmap: {summary['keyframes']} keyframes, {summary['iterations']} steps on "
