@@ -12,6 +12,20 @@ from pydantic import Field, model_validator
 
 from panomap.config.section import Section
 
+# Upper bounds of the model's size fields. A scene model file carries its own model config, so
+# without them a crafted file could ask for a 40000-wide MLP or 1e5 grid levels and take the
+# machine's memory while it is built, before any tensor in the file is looked at. Each bound is
+# far above what panomap's presets and benchmarks use (widths 64-256, 2-4 layers, 10-16 levels).
+MAX_WIDTH = 4096  # an MLP layer of 4096^2 float32 is 64 MiB
+MAX_LAYERS = 32
+MAX_FREQUENCIES = 4096
+MAX_POSITIONAL_LEVELS = 32  # 2^31 pi is already beyond float32's resolution of the cube
+MAX_GRID_LEVELS = 32
+MAX_GRID_FEATURES = 16
+# Rows x features of a feature grid's table (levels * 2^log2_table_size * features): 2^28
+# float32 numbers are 1 GiB, and training keeps two Adam moments beside it.
+MAX_GRID_ENTRIES = 1 << 28
+
 
 class DataConfig(Section):
     min_range_m: float = Field(1.5, ge=0.0, description="Drop returns closer than this (ego car).")
@@ -53,26 +67,43 @@ class ModelConfig(Section):
     fourier_sigma: float = Field(
         8.0, gt=0.0, description="Std of B in cycles per unit of the normalised cube [-1,1]^3."
     )
-    num_frequencies: int = Field(128, ge=1, description="Rows m of B.")
-    positional_levels: int = Field(10, ge=1)
-    hidden_dim: int = Field(256, ge=1, description="Width of the SDF MLP.")
-    num_hidden_layers: int = Field(4, ge=1, description="Hidden layers of the SDF MLP.")
-    semantic_hidden_dim: int = Field(256, ge=1, description="Width of the semantic MLP.")
-    semantic_num_hidden_layers: int = Field(4, ge=1, description="Hidden layers, semantic MLP.")
+    num_frequencies: int = Field(128, ge=1, le=MAX_FREQUENCIES, description="Rows m of B.")
+    positional_levels: int = Field(10, ge=1, le=MAX_POSITIONAL_LEVELS)
+    hidden_dim: int = Field(256, ge=1, le=MAX_WIDTH, description="Width of the SDF MLP.")
+    num_hidden_layers: int = Field(4, ge=1, le=MAX_LAYERS,
+                                   description="Hidden layers of the SDF MLP.")
+    semantic_hidden_dim: int = Field(256, ge=1, le=MAX_WIDTH,
+                                     description="Width of the semantic MLP.")
+    semantic_num_hidden_layers: int = Field(4, ge=1, le=MAX_LAYERS,
+                                            description="Hidden layers, semantic MLP.")
     activation: Literal["relu", "sine"] = "relu"
-    num_classes: int = Field(20, ge=2)
+    num_classes: int = Field(20, ge=2, le=256, description="Train ids are stored as uint8.")
     # Local-feature encodings (hash_grid, sparse_grid): see panomap.scene.hash_grid / sparse_grid.
-    grid_levels: int = Field(10, ge=1, description="Resolution levels of the feature grid.")
+    grid_levels: int = Field(10, ge=1, le=MAX_GRID_LEVELS,
+                             description="Resolution levels of the feature grid.")
     grid_coarsest_cell_m: float = Field(3.2, gt=0.0, description="Cell size of the coarsest level.")
     grid_finest_cell_m: float = Field(0.1, gt=0.0, description="Cell size of the finest level.")
     grid_log2_table_size: int = Field(17, ge=8, le=24, description="Rows per level, log2.")
-    grid_features_per_level: int = Field(2, ge=1, description="Features per grid node.")
+    grid_features_per_level: int = Field(2, ge=1, le=MAX_GRID_FEATURES,
+                                         description="Features per grid node.")
     grid_sparse_band_m: float = Field(
         0.3, gt=0.0, description="sparse_grid: allocate nodes this far along the normals."
     )
     save_dtype: Literal["float32", "float16"] = Field(
         "float32", description="Precision of the saved grid features (the query map's size)."
     )
+
+    @model_validator(mode="after")
+    def _grid_table_fits(self) -> ModelConfig:
+        if self.encoding not in ("hash_grid", "sparse_grid"):
+            return self
+        entries = self.grid_levels * (1 << self.grid_log2_table_size) \
+            * self.grid_features_per_level
+        if entries > MAX_GRID_ENTRIES:
+            raise ValueError(
+                f"grid_levels x 2^grid_log2_table_size x grid_features_per_level is {entries:,} "
+                f"numbers, above the bound of {MAX_GRID_ENTRIES:,} (1 GiB of float32)")
+        return self
 
 
 class SamplingConfig(Section):

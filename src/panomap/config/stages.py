@@ -10,6 +10,7 @@ from typing import Literal
 
 from pydantic import Field
 
+from panomap.config.mapping import MAX_LAYERS, MAX_WIDTH
 from panomap.config.section import Section
 
 
@@ -114,9 +115,10 @@ class PriorConfig(Section):
     shapes: int = Field(300, ge=2, description="Training shapes.")
     samples_per_shape: int = Field(50_000, ge=1000, description="Cached SDF samples per shape.")
     epochs: int = Field(400, ge=1, description="Passes over the shapes.")
-    latent_dim: int = Field(64, ge=1, description="Size of a shape's latent code.")
-    hidden_dim: int = Field(128, ge=8, description="Width of the decoder MLP.")
-    num_layers: int = Field(6, ge=2, description="Hidden layers (the skip re-enters half-way).")
+    latent_dim: int = Field(64, ge=1, le=MAX_WIDTH, description="Size of a shape's latent code.")
+    hidden_dim: int = Field(128, ge=8, le=MAX_WIDTH, description="Width of the decoder MLP.")
+    num_layers: int = Field(6, ge=2, le=MAX_LAYERS,
+                            description="Hidden layers (the skip re-enters half-way).")
     points_per_shape: int = Field(1024, ge=64, description="Samples per shape per step.")
     shapes_per_batch: int = Field(8, ge=1, description="Shapes in one step.")
     time_limit_min: float | None = Field(

@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from panomap.config import Config, PriorConfig
+from panomap.config.mapping import MAX_LAYERS, MAX_WIDTH
 from panomap.errors import ConfigError, DataError
 from panomap.io import tensorfile
 
@@ -43,6 +44,13 @@ class PriorArch:
     def __post_init__(self) -> None:
         # The layer before the skip outputs hidden_dim - (latent_dim + 3) features, so that the
         # re-entering input brings it back to hidden_dim: that count cannot be negative.
+        # A saved prior carries its own arch: the config's bounds hold for it too, so a crafted
+        # file cannot make even the meta-device shape check build 10^7 layers.
+        if not (self.latent_dim <= MAX_WIDTH and self.hidden_dim <= MAX_WIDTH
+                and self.num_layers <= MAX_LAYERS):
+            raise ConfigError(f"prior architecture: latent_dim and hidden_dim must be at most "
+                              f"{MAX_WIDTH} and num_layers at most {MAX_LAYERS}, not "
+                              f"{self.latent_dim}, {self.hidden_dim} and {self.num_layers}.")
         if self.num_layers < 2 or self.hidden_dim < self.latent_dim + 3:
             raise ConfigError(
                 f"prior architecture: needs at least 2 layers and hidden_dim >= latent_dim + 3 "

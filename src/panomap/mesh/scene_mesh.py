@@ -10,6 +10,7 @@ import numpy as np
 
 from panomap.config import MeshConfig
 from panomap.errors import DataError
+from panomap.mesh.budget import check_grid_budget
 from panomap.mesh.colour import (
     GEOMETRY_COLOURINGS,
     geometry_colors,
@@ -46,8 +47,10 @@ def grid_for_scene(scene, cfg: MeshConfig) -> Grid:
     pad = cfg.z_pad_cells * cfg.resolution_m
     lo = np.maximum(xyz.min(axis=0) - pad, scene.bounds_min_m)
     hi = np.minimum(xyz.max(axis=0) + pad, scene.bounds_max_m)
-    return scene_grid(lo, hi, float(xyz[:, 2].min()), float(xyz[:, 2].max()),
+    grid = scene_grid(lo, hi, float(xyz[:, 2].min()), float(xyz[:, 2].max()),
                       cfg.resolution_m, pad_nodes=cfg.z_pad_cells)
+    check_grid_budget(grid, cfg)  # before a tile is planned or the field queried
+    return grid
 
 
 def map_mask(scene, cfg: MeshConfig) -> MapMask | None:

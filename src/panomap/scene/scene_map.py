@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from panomap.config import ModelConfig
 from panomap.errors import DataError
 from panomap.scene.checkpoint import (
     SCENE_MODEL_NAME,
@@ -22,6 +21,7 @@ from panomap.scene.checkpoint import (
     restoring,
 )
 from panomap.scene.model import SceneModel, model_bytes
+from panomap.scene.model_check import check_weights_fit, model_config_of
 from panomap.scene.normalize import Normalizer
 
 
@@ -63,7 +63,7 @@ class SceneMap:
         blob = load_state(path, ("model_config", "state_dict", "normalizer", "map_xyz_m",
                                  "map_train_ids"))
         with restoring(path):
-            cfg = ModelConfig.model_validate(blob["model_config"])
+            cfg = model_config_of(blob["model_config"], path)
             normalizer = check_normalizer(Normalizer.from_state_dict(blob["normalizer"]), path)
             xyz, ids = np.asarray(blob["map_xyz_m"]), np.asarray(blob["map_train_ids"])
         check_points_state({"xyz": xyz, "label": ids}, path)
@@ -73,6 +73,7 @@ class SceneMap:
         if not isinstance(stats, dict) or not all(
                 isinstance(stats.get(k, 0), int) for k in ("replay_bytes", "optimizer_bytes")):
             raise DataError(f"{path}: its training summary ('stats') is not a panomap one.")
+        check_weights_fit(cfg, normalizer.half_extent_m, blob["state_dict"], path)  # no memory
         model = SceneModel(cfg, normalizer.half_extent_m)
         load_weights(model, blob["state_dict"], path)
         dev = torch.device(device) if device is not None else None
