@@ -163,7 +163,7 @@ def test_a_browser_that_hangs_up_mid_response_prints_nothing(capfd):
         host, port = server.httpd.server_address[:2]
         for _ in range(3):
             s = socket.create_connection((host, port))
-            s.sendall(b"GET /arrays/big HTTP/1.1\r\nHost: x\r\n\r\n")
+            s.sendall(b"GET /arrays/big HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
             s.recv(4096)  # the response has started
             s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
             s.close()  # RST: the server's next write fails

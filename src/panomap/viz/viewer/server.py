@@ -5,6 +5,13 @@ package once, the scene is a :class:`ViewScene` in memory, and every other URL i
 nothing outside the run folder (nor any file inside it) can be fetched. It binds 127.0.0.1 unless
 told otherwise; ``port=0`` takes any free port. The scene can be swapped while serving (the live
 view while mapping does that); the page polls ``status.json`` and reloads when the version moves.
+
+A page on another site can still reach a server on 127.0.0.1 through DNS rebinding (its own name
+re-resolved to 127.0.0.1), but the browser then sends that name in the ``Host`` header, so only
+the names of this server are answered (see :mod:`panomap.viz.viewer.hosts`); the rest get 403.
+Each connection times out when it idles or sends its request too slowly, and at most
+``MAX_CONNECTIONS`` are served at once (more are answered 503), so a flood of half-open
+connections cannot hold a thread each without end.
 """
 
 from __future__ import annotations
@@ -15,16 +22,21 @@ import signal
 import sys
 import threading
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from urllib.parse import urlsplit
 
 from panomap.errors import ConfigError
+from panomap.viz.viewer.hosts import allowed_hosts, host_is_allowed
 from panomap.viz.viewer.scene import ViewScene
 
 STATIC_FILES = {"index.html": "text/html; charset=utf-8", "app.js": "text/javascript",
                 "three.bundle.js": "text/javascript", "style.css": "text/css"}
+# Seconds a connection may idle, or take per read of its request, before it is closed.
+REQUEST_TIMEOUT_S = 10.0
+# Connections served at once; a browser opens about six per page, the live view one more.
+MAX_CONNECTIONS = 32
 _CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
         "img-src 'self' data:; connect-src 'self'; object-src 'none'; base-uri 'none'")
 
@@ -61,6 +73,7 @@ class ViewerServer:
         self._lock = threading.Lock()
         self._scene, self._status = scene, {"version": scene.meta.get("version", 1)}
         self._static = {name: static_bytes(name) for name in STATIC_FILES}
+        self.allowed_hosts = allowed_hosts(host)
         handler = type("Handler", (_Handler,), {"viewer": self})
         try:
             self.httpd = _Server((host, int(port)), handler)
@@ -114,6 +127,28 @@ class ViewerServer:
 class _Server(ThreadingHTTPServer):
     daemon_threads = True
 
+    def __init__(self, *args, **kwargs) -> None:
+        self._slots = threading.BoundedSemaphore(MAX_CONNECTIONS)
+        super().__init__(*args, **kwargs)
+
+    def process_request(self, request, client_address) -> None:
+        """One thread per connection, as ThreadingHTTPServer does, but at most
+        ``MAX_CONNECTIONS`` of them: another connection is told 503 and closed at once."""
+        if not self._slots.acquire(blocking=False):
+            with suppress(OSError):
+                request.sendall(b"HTTP/1.0 503 Service Unavailable\r\nContent-Length: 0\r\n"
+                                b"Retry-After: 1\r\n\r\n")
+            self.shutdown_request(request)
+            return
+
+        def serve() -> None:
+            try:
+                self.process_request_thread(request, client_address)
+            finally:
+                self._slots.release()
+
+        threading.Thread(target=serve, name="panomap-viewer-request", daemon=True).start()
+
     def handle_error(self, request, client_address) -> None:
         # A page closed, reloaded or timed out mid-response is the browser's business. The base
         # class prints a traceback for it, and on a busy machine these fill a terminal or, worse,
@@ -127,6 +162,17 @@ class _Handler(BaseHTTPRequestHandler):
     viewer: ViewerServer
     server_version = "panomap-viewer"
     sys_version = ""
+    # The socket's timeout: the base class closes a connection whose request stops arriving.
+    timeout = REQUEST_TIMEOUT_S
+
+    def parse_request(self) -> bool:
+        """The base class's parsing, then the Host check (before any route is looked at)."""
+        if not super().parse_request():
+            return False
+        if not host_is_allowed(self.headers.get("Host"), self.viewer.allowed_hosts):
+            self.send_error(403, "unknown Host header")
+            return False
+        return True
 
     def log_message(self, format, *args):  # noqa: A002 - the base class's name
         pass  # no access log on the terminal the training bar uses
