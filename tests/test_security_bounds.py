@@ -107,9 +107,9 @@ def test_a_mesh_resolution_above_the_node_budget_names_the_key(street_run, tmp_p
 
 @pytest.mark.parametrize("arch", [{"num_layers": 10**7}, {"hidden_dim": 40000}])
 def test_a_crafted_prior_architecture_is_refused_before_it_is_built(tmp_path, arch):
+    import panomap
     from panomap.errors import DataError
     from panomap.instance.prior import PRIOR_KIND, CarPrior
-    import panomap
 
     shipped = Path(panomap.__file__).parent / "priors" / "car.safetensors"
     blob = tensorfile.load(shipped, PRIOR_KIND)

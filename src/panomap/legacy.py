@@ -14,6 +14,7 @@ from pathlib import Path
 
 from panomap.errors import DataError
 from panomap.run.folder import RunFolder
+from panomap.runlock import run_lock
 
 # The globals torch.save'd numpy arrays and scalars need, and nothing that can run a command.
 _NUMPY_GLOBALS = {
@@ -104,7 +105,8 @@ def convert(path: Path) -> list[Path]:
     are left in place (delete them once the new ones work)."""
     path = Path(path)
     if path.is_dir():
-        written = _convert_run(path)
+        with run_lock(path):
+            written = _convert_run(path)
         if not written:
             raise DataError(f"{path}: holds no checkpoint.pt or scene_model.pt to convert.")
         return written

@@ -8,14 +8,16 @@ writer stop with one sentence naming the folder and the PID.
 
 from __future__ import annotations
 
+import errno
 import fcntl
+import functools
 import os
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from panomap.errors import ConfigError
+from panomap.errors import ConfigError, DataError
 
 LOCK_NAME = ".panomap.lock"
 # Locks this process holds, so a command and the Run stage it calls can both take the lock
@@ -33,6 +35,22 @@ def _read_pid(fd: int) -> int | None:
     return int(text) if text.isdigit() else None
 
 
+def _open_lock(path: Path) -> int:
+    """The lock file's descriptor; a link (never followed) or a folder at its name, as a shared
+    folder could hold, is one sentence instead of an OSError."""
+    try:
+        return os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    except OSError as err:
+        if path.is_symlink() or err.errno == errno.ELOOP:
+            what = "is a link"
+        elif path.is_dir() or err.errno == errno.EISDIR:
+            what = "is a folder"
+        else:
+            what = f"cannot be opened ({err.strerror})"
+        raise DataError(f"{path}: {what}, not the run's lock file; remove it and run the "
+                        "command again.") from None
+
+
 @contextmanager
 def run_lock(run_dir: Path) -> Iterator[Path]:
     """Hold the run folder's lock for the ``with`` block; refuses a folder another live process
@@ -48,7 +66,7 @@ def run_lock(run_dir: Path) -> Iterator[Path]:
         finally:
             _HELD[key] -= 1
         return
-    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    fd = _open_lock(path)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -75,3 +93,14 @@ def run_lock(run_dir: Path) -> Iterator[Path]:
             fcntl.flock(fd, fcntl.LOCK_UN)
     finally:
         os.close(fd)
+
+
+def locked(method: Callable) -> Callable:
+    """A method of a run (anything with ``.root``) that writes to it runs under its lock, so
+    two stages never write one run folder at once (mesh beside map --overwrite once left a
+    mesh of the old model next to the new model)."""
+    @functools.wraps(method)
+    def under_lock(self, *args, **kwargs):
+        with run_lock(self.root):
+            return method(self, *args, **kwargs)
+    return under_lock

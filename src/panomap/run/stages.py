@@ -18,6 +18,7 @@ from pathlib import Path
 from panomap.config import Config
 from panomap.errors import DataError
 from panomap.run.folder import RunFolder
+from panomap.runlock import locked
 
 
 class Run(RunFolder):
@@ -74,6 +75,7 @@ class Run(RunFolder):
                          storage=Path(storage) if storage is not None else None,
                          progress=progress, **kwargs)
 
+    @locked
     def mesh(self, mesh_cfg=None, device: str | None = None, progress: bool = True):
         """Write RUN/mesh/scene.ply; returns the :class:`panomap.mesh.scene_mesh.SceneMesh`."""
         from panomap.mesh.scene_mesh import mesh_scene
@@ -82,6 +84,7 @@ class Run(RunFolder):
         cfg = mesh_cfg if mesh_cfg is not None else self.config.mesh
         return mesh_scene(self._scene(device), cfg, self.mesh_path, progress=progress)
 
+    @locked
     def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
                  device: str | None = None) -> dict:
         """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json."""
@@ -97,6 +100,7 @@ class Run(RunFolder):
         self.write_json(self.metrics, out)
         return out
 
+    @locked
     def complete_instances(self, dataset=None, cfg: Config | None = None, cars=None,
                            device: str | None = None, progress: bool = True):
         """Complete the cars with the category prior; writes instances/ and mesh/panoptic.ply.
@@ -134,6 +138,7 @@ class Run(RunFolder):
             out.write_json(out.metrics, metrics)
         return metrics
 
+    @locked
     def render(self, panoptic: bool = False, out: Path | None = None, title: str = "") -> Path:
         """A PNG of RUN/mesh/scene.ply (or the panoptic mesh, completed cars coloured one by
         one), bird's-eye with a scale bar and oblique, with a class legend; default
