@@ -33,6 +33,7 @@ def eval_instances(
 
     from panomap.instance.evaluate import EvalSettings, evaluate_run, summary_rows
     from panomap.run import Run
+    from panomap.runlock import run_lock
 
     run = Run.open(run_dir)
     cfg = options.resolve(config, sets, run.config)
@@ -41,7 +42,8 @@ def eval_instances(
     chosen = [m.strip() for m in methods.split(",") if m.strip()]
     settings = EvalSettings(methods=tuple(chosen), num_points=num_points, siren_steps=siren_steps,
                             render=render)
-    report = evaluate_run(run.root, run.ground_truth(gt), settings)
+    with run_lock(run.root):  # it writes into RUN/instances, which `instances` replaces whole
+        report = evaluate_run(run.root, run.ground_truth(gt), settings)
     table = Table(title=f"instance completion vs true car meshes ({report['num_cars']} cars)")
     for col in ("method", "CD sq m^2", "CD L1 m", "F@0.05", "F@0.1", "cars"):
         table.add_column(col, justify="right")

@@ -26,6 +26,7 @@ from panomap.instance.extract import BoxLimits, CarObservation, extract_instance
 from panomap.instance.fit import FitSettings, fit_car
 from panomap.instance.panoptic import CAR_TRAIN_ID, face_labels, merge_cars, write_panoptic_ply
 from panomap.io.atomic import atomic_write, atomic_write_text
+from panomap.io.swap import new_folder
 
 if TYPE_CHECKING:
     import torch
@@ -125,8 +126,17 @@ def run_instances(run_dir: Path, dataset, cfg: InstanceConfig, keyframe_every: i
     else:
         skipped = {c.instance_id: len(c.points) for c in cars if len(c.points) < cfg.min_points}
         cars = [c for c in cars if len(c.points) >= cfg.min_points]
-    out_dir = run_dir / "instances"
-    out_dir.mkdir(parents=True, exist_ok=True)
+    # Everything goes into a new folder that replaces RUN/instances whole when it is complete:
+    # a kill leaves the old folder (and its eval.json, which scored it), never a mix.
+    with new_folder(run_dir / "instances") as out_dir:
+        summary = _complete_into(out_dir, run_dir, cars, skipped, prior, prior_path, cfg,
+                                 progress)
+    return summary
+
+
+def _complete_into(out_dir: Path, run_dir: Path, cars: list[CarObservation],
+                   skipped: dict[int, int], prior, prior_path: Path, cfg: InstanceConfig,
+                   progress: bool) -> InstanceSummary:
     records, items, failed = complete_cars(cars, prior, cfg, out_dir, progress)
     summary = InstanceSummary(records, skipped, failed)
     scene = _scene_arrays(run_dir)

@@ -51,6 +51,7 @@ class Run(RunFolder):
             t0 = time.perf_counter()
             summary = trainer.run(progress=progress)
             history.save()
+            self.metrics.unlink(missing_ok=True)  # it scored the model that was just replaced
             summary["wall_s"] = time.perf_counter() - t0
             summary["device"] = str(dev)
             self.write_json(self.map_summary, summary)
@@ -82,6 +83,7 @@ class Run(RunFolder):
 
         self.require_model()
         cfg = mesh_cfg if mesh_cfg is not None else self.config.mesh
+        self.metrics.unlink(missing_ok=True)  # it scored the mesh about to be replaced
         return mesh_scene(self._scene(device), cfg, self.mesh_path, progress=progress)
 
     @locked
