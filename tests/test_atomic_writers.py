@@ -85,7 +85,7 @@ ALLOWED = {  # (file under src/panomap, innermost function, the write): why it i
     ("io/atomic.py", "open_new", "os.open(..., O_CREAT/O_WRONLY)"),
     # the run lock: a file held open under flock whose content (a PID) is rewritten in place;
     # it is state of a live process, not an output, and a reader tolerates it empty
-    ("runlock.py", "run_lock", "os.open(..., O_CREAT/O_WRONLY)"),
+    ("runlock.py", "_open_lock", "os.open(..., O_CREAT/O_WRONLY)"),
 }
 
 
