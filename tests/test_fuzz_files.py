@@ -155,3 +155,24 @@ def test_run_folders(street_run, data):
         else:
             found = reads_or_names(lambda: Run.open(run).data_path, path)
             assert found is None or isinstance(found, Path)
+
+
+@FUZZ
+@given(st.data())
+def test_config_yaml_nested_or_with_repeated_keys(data):
+    """Deep nesting (issue 30: a RecursionError) and repeated keys (silently the last one):
+    a config within the bounds loads, anything else is named."""
+    depth = data.draw(st.integers(1, 3000))
+    nested = data.draw(st.sampled_from(["[" * depth + "]" * depth,
+                                        "{a: " * depth + "1" + "}" * depth]))
+    key = data.draw(st.sampled_from(["seed", "learning_rate", "num_threads"]))
+    repeat = data.draw(st.booleans())
+    text = (f"train:\n  {key}: 1\n" + (f"  {key}: 2\n" if repeat else "")
+            + f"extra: {nested}\n")
+    with scratch() as d:
+        path = d / "cfg.yaml"
+        path.write_text(text)
+        assert reads_or_names(lambda: load_config(path), path) is None  # 'extra' is unknown
+        path.write_text(f"train:\n  {key}: 1\n" + (f"  {key}: 2\n" if repeat else ""))
+        cfg = reads_or_names(lambda: load_config(path), path)
+        assert (cfg is None) == repeat

@@ -164,3 +164,43 @@ def test_semantic_kitti_sequence_with_one_file_broken(kitti_copy, data):
             return
         OUTCOMES["kitti sequence", "read"] += 1
         assert all(np.isfinite(s.points).all() and np.isfinite(s.pose).all() for s in scans)
+
+
+@FUZZ
+@given(st.data())
+def test_ascii_pcd_row_counts_and_words(data):
+    """An ASCII PCD whose rows, values per row or words differ from its header (issue 30: fewer
+    rows were padded with uninitialised memory, 'abc' read as 0): the points read are exactly
+    the file's numbers, or the file is named."""
+    n = data.draw(st.integers(1, 8))
+    word = st.one_of(st.floats(-1e3, 1e3, allow_nan=False).map(repr),
+                     st.sampled_from(["abc", "", "1e", "--1", "0x10", "nan", "inf"]))
+    rows = data.draw(st.lists(st.lists(word, min_size=0, max_size=5), min_size=0,
+                              max_size=n + 2))
+    text = ("VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+            f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA ascii\n"
+            + "".join(" ".join(r) + "\n" for r in rows))
+    with scratch() as d:
+        path = d / "000000.pcd"
+        path.write_text(text)
+        out = reads_or_names(lambda: read_scan_file(path), path)
+        if out is not None:
+            written = np.array([[float(w) for w in r] for r in rows if r], np.float32)
+            assert np.array_equal(out[0], written[:, :3])
+
+
+@FUZZ
+@given(st.data())
+def test_ply_scans_with_list_properties(data):
+    """A scan PLY in which any property may be a list (issue 30: a ValueError escaped)."""
+    props = ["x", "y", "z", "intensity"]
+    listed = data.draw(st.sets(st.sampled_from(props)))
+    head = "".join(f"property list uchar float {p}\n" if p in listed else f"property float {p}\n"
+                   for p in props)
+    row = " ".join("2 1 1" if p in listed else "1" for p in props)
+    with scratch() as d:
+        path = d / "000000.ply"
+        path.write_text(f"ply\nformat ascii 1.0\nelement vertex 3\n{head}end_header\n"
+                        + f"{row}\n" * 3)
+        out = reads_or_names(lambda: read_scan_file(path), path)
+        assert (out is None) == bool(listed)

@@ -13,6 +13,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from panomap.config.strict_yaml import strict_load
 from panomap.config.tree import CONFIG_DIR, Config
 from panomap.errors import ConfigError
 
@@ -89,11 +90,19 @@ def with_assignments(cfg: Config, assignments: list[str] | tuple[str, ...],
             raise ConfigError(f"{source} {item!r}: write section.key=value, e.g. "
                               "train.num_threads=2.")
         try:
-            value = yaml.safe_load(text)
+            value = strict_load(text)
         except yaml.YAMLError:
             raise ConfigError(f"{source} {item!r}: the value is not valid YAML.") from None
         sections.setdefault(section, {})[field] = value
     return with_overrides(cfg, source, **sections) if sections else cfg
+
+
+def _yaml_problem(err: Exception) -> str:
+    """What is wrong, short: a duplicate key or the nesting by name, else the error's type."""
+    problem = getattr(err, "problem", None) or (str(err) if type(err) is yaml.YAMLError else "")
+    mark = getattr(err, "problem_mark", None)
+    where = f" at line {mark.line + 1}" if mark is not None else ""
+    return f"{problem}{where}" if problem else err.__class__.__name__
 
 
 def resolve_config_path(name_or_path: str | Path) -> Path:
@@ -115,9 +124,9 @@ def load_config(name_or_path: str | Path | None = None) -> Config:
         return Config()
     path = resolve_config_path(name_or_path)
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = strict_load(path.read_text()) or {}
     except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise ConfigError(f"{path}: is not valid YAML ({err.__class__.__name__}).") from None
+        raise ConfigError(f"{path}: is not valid YAML ({_yaml_problem(err)}).") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: must hold a mapping of sections, not {type(data).__name__}.")
     return config_from_dict(data, source=str(path))

@@ -6,6 +6,7 @@ Each failure is a :class:`DataError` with one sentence naming the file and the p
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,10 @@ LABEL_RECORD_BYTES = 4  # uint32: semantic id low 16 bits, instance id high 16 b
 
 def bin_point_count(path: Path) -> int:
     """Points in a KITTI ``.bin`` from its size, refusing empty or truncated files."""
-    size = os.stat(path).st_size
+    st = os.stat(path)
+    if not stat.S_ISREG(st.st_mode):  # a folder's size would read as 256 points
+        raise DataError(f"{path}: is not a file (a folder, or another kind of entry).")
+    size = st.st_size
     if size == 0:
         raise DataError(f"{path}: the scan is empty (0 bytes).")
     if size % BIN_RECORD_BYTES:

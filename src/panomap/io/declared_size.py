@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from panomap.errors import DataError
+from panomap.io.pcd_ascii import check_ascii_rows
 
 _PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2,
               "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4,
@@ -135,6 +136,7 @@ def check_pcd(path: Path) -> None:
         _check_compressed_block(path, h["end"], count * per_point)
     else:  # ascii: at least one character and one separator per value
         _too_many(path, count, count * 2 * max(len(sizes), 1))
+        check_ascii_rows(path, h["end"], count, sum(counts))
 
 
 def _check_compressed_block(path: Path, start: int, raw_bytes: int) -> None:

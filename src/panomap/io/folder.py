@@ -54,6 +54,11 @@ def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np
     names = vertex.dtype.names or ()
     if not {"x", "y", "z"} <= set(names):
         raise DataError(f"{path}: the PLY vertices have no x, y, z properties.")
+    # plyfile gives a list property as an object column, which no numeric cast accepts.
+    listed = [n for n in names if vertex.dtype[n].kind == "O"]
+    if listed:
+        raise DataError(f"{path}: the PLY vertex property '{listed[0]}' is a list; a scan needs "
+                        "one number per point in each property.")
     points = np.column_stack([vertex["x"], vertex["y"], vertex["z"]]).astype(np.float32)
     rem_name = next((n for n in _REMISSION_NAMES if n in names), None)
     remission = np.zeros(len(points), np.float32)

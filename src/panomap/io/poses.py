@@ -42,6 +42,20 @@ def _check_finite(path: Path, values: np.ndarray) -> None:
         raise DataError(f"{path}: holds NaN or inf values.")
 
 
+# No drive is farther than this from its frame's origin (UTM northings are ~1e7 m): a larger
+# translation is a damaged file, and 1e30 m passed `info` and then overflowed in `map`.
+MAX_TRANSLATION_M = 1e8
+
+
+def _check_translations(path: Path, translations: np.ndarray) -> None:
+    far = np.abs(translations).max(axis=-1) > MAX_TRANSLATION_M if len(translations) else []
+    if np.any(far):
+        i = int(np.argmax(far))
+        raise DataError(f"{path}: the pose of scan {i} is {np.abs(translations[i]).max():.3g} m "
+                        f"from the origin, beyond the {MAX_TRANSLATION_M:.0e} m any drive "
+                        "reaches (a damaged file?).")
+
+
 def read_kitti_poses(path: Path) -> np.ndarray:
     """(N, 4, 4) float64 poses from a KITTI file: row-major 3x4 matrices, one a line."""
     path = Path(path)
@@ -56,6 +70,7 @@ def read_kitti_poses(path: Path) -> np.ndarray:
         poses.append(pose)
     out = np.array(poses, dtype=np.float64).reshape(-1, 4, 4)
     _check_finite(path, out)
+    _check_translations(path, out[:, :3, 3])
     return out
 
 
@@ -126,6 +141,7 @@ def read_tum(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rows.append(_numbers(path, lineno, words))
     data = np.array(rows, dtype=np.float64).reshape(-1, 8)
     _check_finite(path, data)
+    _check_translations(path, data[:, 1:4])
     quat = data[:, 4:8]
     norms = np.linalg.norm(quat, axis=1)
     if np.any(norms < 1e-9):
@@ -188,8 +204,15 @@ def read_calib(path: Path) -> dict[str, np.ndarray]:
     if "Tr" not in calib:
         raise DataError(f"{path}: has no 'Tr:' line (the velodyne-to-camera transform).")
     _check_finite(path, calib["Tr"])
-    if abs(np.linalg.det(calib["Tr"][:3, :3])) < 1e-6:
+    rot = calib["Tr"][:3, :3]
+    if abs(np.linalg.det(rot)) < 1e-6:
         raise DataError(f"{path}: Tr has a singular rotation part.")
+    # A rigid transform: Tr = 5 I once scaled every scan fivefold without a word.
+    error = float(np.abs(rot.T @ rot - np.eye(3)).max())
+    if error > MAX_ORTHONORMAL_ERROR or np.linalg.det(rot) < 0:
+        raise DataError(f"{path}: Tr's rotation part is not a rotation (max |R^T R - I| = "
+                        f"{error:.2g}, determinant {np.linalg.det(rot):.3g}).")
+    _check_translations(path, calib["Tr"][None, :3, 3])
     return calib
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from panomap.errors import DataError
 from panomap.io.atomic import atomic_write
+from panomap.io.labels import NUM_TRAIN_CLASSES
 
 SEMANTIC_TRAIN = "semantic_train"
 SEMANTIC_RAW = "semantic_raw"
@@ -150,6 +151,12 @@ def read_mesh(path: Path, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
     except DataError:  # e.g. a PLY with other polygons: read it the general way
         ply = read_ply(path, what, elements)
     v, f = ply["vertex"].data, ply["face"].data
+    # A list property comes back as an object column, which no numeric cast below accepts.
+    listed = [n for n in (v.dtype.names or ()) if v.dtype[n].kind == "O"] + [
+        n for n in (f.dtype.names or ()) if n != "vertex_indices" and f.dtype[n].kind == "O"]
+    if listed:
+        raise DataError(f"{path}: the {what}'s property '{listed[0]}' is a list; panomap's "
+                        "meshes hold one number per vertex or face in each property.")
     for key in "xyz":
         if key not in (v.dtype.names or ()):
             raise DataError(f"{path}: the {what} has no per-vertex '{key}' property.")
@@ -177,7 +184,14 @@ def semantic_of(records: np.ndarray, space: str, path: Path, where: str) -> np.n
     names = records.dtype.names or ()
     for key in (space, LEGACY_SEMANTIC):
         if key in names:
-            return np.asarray(records[key], dtype=np.int64)
+            ids = np.asarray(records[key], dtype=np.int64)
+            # Train ids index the 20-class colour table and legend: 200 was an IndexError.
+            if space == SEMANTIC_TRAIN and ids.size and (ids.min() < 0
+                                                         or ids.max() >= NUM_TRAIN_CLASSES):
+                bad = int(ids[(ids < 0) | (ids >= NUM_TRAIN_CLASSES)][0])
+                raise DataError(f"{path}: holds the per-{where} class id {bad}, outside the "
+                                f"{NUM_TRAIN_CLASSES} train classes (0-{NUM_TRAIN_CLASSES - 1}).")
+            return ids
     raise DataError(f"{path}: has no per-{where} '{space}' property.")
 
 

@@ -36,6 +36,12 @@ from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
 from panomap.scene.replay import FIELDS as REPLAY_FIELDS
 from panomap.scene.replay import ReplayMemory
+from panomap.scene.resume_check import (
+    check_memory,
+    check_optimizer,
+    check_position,
+    check_weights,
+)
 from panomap.scene.sampling import Pool, Sampler
 from panomap.scene.stream import iter_keyframes
 
@@ -211,10 +217,14 @@ class Trainer:
             torch_rng = state["rng"]["torch"]
             if not isinstance(torch_rng, torch.Tensor) or torch_rng.dtype != torch.uint8:
                 raise TypeError("rng")
+            check_position(state, path, self.num_keyframes)
+            check_memory(state["memory"], path, self.cfg.model.num_classes)
+            check_weights(state["model"], self.model, path)
             self.norm = norm
             self.sampler.norm = self.norm
             load_weights(self.model, state["model"], path)
             self.opt.load_state_dict(state["optimizer"])
+            check_optimizer(self.opt, path)
             self.memory.load_state_dict(state["memory"])
             self.next_keyframe = int(state["next_keyframe"])
             self.final_done = int(state["final_done"])

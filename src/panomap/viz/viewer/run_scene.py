@@ -8,6 +8,7 @@ memory), the loss history, and the trajectory from the data the run records (or 
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -47,16 +48,47 @@ def load_cars(run: Run, pan) -> list[dict]:
         f = pan.faces[pan.face_instance == iid]
         used, inverse = np.unique(f.reshape(-1), return_inverse=True)
         rec = records.get(int(iid), {})
-        obs_path = run.instances_dir / "observed" / f"{int(iid)}.npz"
-        observed = np.zeros((0, 3), np.float32)
-        if obs_path.is_file():
-            with np.load(obs_path, allow_pickle=False) as z:
-                observed = z["points"]
-        cars.append({"instance_id": int(iid), "num_points": rec.get("num_points", len(observed)),
-                     "fit_loss": rec.get("fit_loss", float("nan")),
+        observed = _observed(run.instances_dir / "observed" / f"{int(iid)}.npz")
+        num_points, fit_loss = rec.get("num_points", len(observed)), rec.get("fit_loss")
+        if not (isinstance(num_points, int) and isinstance(fit_loss, (int, float, type(None)))
+                and not isinstance(num_points, bool)):
+            raise DataError(f"{path}: car {int(iid)} has a point count or fit loss that is not a "
+                            "number.")
+        cars.append({"instance_id": int(iid), "num_points": num_points,
+                     "fit_loss": float("nan") if fit_loss is None else float(fit_loss),
                      "vertices": pan.vertices[used], "faces": inverse.reshape(-1, 3),
                      "observed": observed})
     return cars
+
+
+def _observed(path: Path) -> np.ndarray:
+    """A car's observed points (N, 3), or none when the file is missing."""
+    if not path.is_file():
+        return np.zeros((0, 3), np.float32)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            points = np.asarray(z["points"], np.float32)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        raise DataError(f"{path}: cannot be read as a car's observed points "
+                        f"({err.__class__.__name__}).") from None
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise DataError(f"{path}: its 'points' are not an (N, 3) array.")
+    return points
+
+
+def _add_loss(scene: ViewScene, run: Run) -> None:
+    """The loss curve, or one sentence when loss.json is not a history panomap writes."""
+    history = run.read_json(run.loss_json)
+    ok = isinstance(history, dict) and all(isinstance(v, list) for v in history.values())
+    if ok and history:
+        n = len(history.get("iteration", []))
+        ok = all(len(v) == n and all(isinstance(x, (int, float)) or x is None for x in v)
+                 for v in history.values())
+    if not ok:
+        raise DataError(f"{run.loss_json}: is not a loss history (lists of numbers of one "
+                        "length, one per step).")
+    add_loss(scene, {k: [float("nan") if x is None else x for x in v]
+                     for k, v in history.items()})
 
 
 def trajectory(dataset, keyframe_every: int, max_scans: int | None):
@@ -114,6 +146,6 @@ def run_scene(run_dir: Path, data: Path | None = None, gt: Path | None = None,
 
         add_error(scene, vertices, load_gt_points(gt)[0])
     if run.loss_json.is_file():
-        add_loss(scene, run.read_json(run.loss_json))
+        _add_loss(scene, run)
     return scene
 
