@@ -120,3 +120,28 @@ def test_a_crafted_prior_architecture_is_refused_before_it_is_built(tmp_path, ar
     with pytest.raises(DataError, match="car.safetensors"):
         CarPrior.load(path)
     assert time.perf_counter() - t0 < 5
+
+
+@pytest.mark.parametrize("encoding", ["hash_grid", "sparse_grid"])
+def test_a_fresh_process_that_checks_a_grid_model_can_still_query_it(tmp_path, encoding):
+    """The check builds the model on the meta device; a grid module first imported inside
+    that block once made its corner table a meta tensor, and every later query failed."""
+    import numpy as np
+    import torch
+
+    from panomap.scene.checkpoint import save_scene_model
+    from panomap.scene.model import SceneModel
+    from panomap.scene.normalize import make_normalizer
+
+    cfg = ModelConfig(encoding=encoding, grid_log2_table_size=10, grid_levels=4)
+    norm = make_normalizer((-10.0, -10.0, -2.0), (10.0, 10.0, 4.0), np.eye(4)[None], 10.0)
+    model = SceneModel(cfg, norm.half_extent_m)
+    if encoding == "sparse_grid":
+        model.encoding.allocate(torch.zeros(4, 3), torch.ones(4, 3))
+    save_scene_model(tmp_path, model, cfg.model_dump(mode="json"), norm.state_dict(),
+                     np.zeros((4, 3), np.float32), np.ones(4, np.uint8))
+    code = ("import sys, numpy as np; from panomap.scene import SceneMap; "
+            "print(SceneMap.load(sys.argv[1]).sdf(np.zeros((3, 3))).shape)")
+    res = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout.strip() == "(3,)", res.stderr

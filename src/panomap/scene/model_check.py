@@ -15,6 +15,11 @@ from pathlib import Path
 import torch
 from pydantic import ValidationError
 
+# Imported here, before any meta-device block: make_encoding imports the grids lazily, and a
+# module first imported inside ``with torch.device("meta")`` makes its module-level tensors
+# (the grids' corner table) meta tensors for the whole process.
+import panomap.scene.hash_grid  # noqa: F401
+import panomap.scene.sparse_grid  # noqa: F401
 from panomap.config import ModelConfig
 from panomap.errors import DataError
 from panomap.scene.checkpoint import load_weights
