@@ -44,8 +44,10 @@ FAST = ["train.iterations_per_keyframe=3", "train.final_iterations=60", "train.n
         "eval.num_sample_points=100000", "eval.miou_max_points=50000",
         "instance.fit_iterations=10", "instance.grid_resolution=24"]
 # In-progress state that a rerun may leave different or remove, and the atomic writer's temps.
+# ".instances.new-"/".old-": the staging folder of a killed `instances` (panomap.io.swap),
+# which the next run removes.
 TRANSIENT = ("progress.npz", "points_parts", ".tmp", ".body", ".panomap.lock", "checkpoint.",
-             "map_summary.json", "run.json")
+             "map_summary.json", "run.json", ".instances.new-", ".instances.old-")
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1"}
 
 

@@ -32,6 +32,7 @@ from typing import Any, Self
 from panomap.config import Config, dump_config, load_config
 from panomap.errors import DataError
 from panomap.io.atomic import atomic_write_text
+from panomap.io.swap import remove_leftovers
 
 RESULTS = Path("results")
 # The keyword options a run.json may pass to a dataloader (panomap.commands.recording's).
@@ -146,6 +147,7 @@ class RunFolder:
             shutil.rmtree(d, ignore_errors=True)
         for png in self.root.glob("render_*.png"):
             png.unlink()
+        remove_leftovers(self.instances_dir)  # a killed `instances` run's staging folder
 
     # --- config and data source ----------------------------------------------------------------
     @property
