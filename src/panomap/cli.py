@@ -35,7 +35,7 @@ from panomap.commands import (
     simulate,
     view,
 )
-from panomap.errors import PanomapError
+from panomap.errors import Interrupted, PanomapError
 
 app = typer.Typer(
     name="panomap",
@@ -101,6 +101,9 @@ def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     try:
         command()(args=argv, standalone_mode=True)
+    except Interrupted as stop:  # Ctrl-C during training, after a checkpoint
+        Console(stderr=True).print(escape(str(stop)), highlight=False, soft_wrap=True)
+        sys.exit(130)
     except PanomapError as err:
         # escape: a message is plain text, and "[ray]" in "panomap[ray]" is not rich markup.
         Console(stderr=True).print(f"[bold red]error:[/] {escape(str(err))}", highlight=False,

@@ -21,3 +21,8 @@ class ConfigError(PanomapError):
 
 class NotImplementedFeatureError(PanomapError):
     """A requested feature exists in the interface but is not implemented yet."""
+
+
+class Interrupted(Exception):  # noqa: N818 - it is no error: the user asked the run to stop
+    """Training stopped on Ctrl-C after writing a checkpoint; the message says how to go on.
+    Not a PanomapError (the input was fine): the CLI prints it and exits with 130."""

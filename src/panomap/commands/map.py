@@ -79,7 +79,7 @@ def map_command(
     from panomap.errors import ConfigError
     from panomap.io import open_dataset
     from panomap.run import Run
-    from panomap.runlock import run_lock
+    from panomap.run.refusal import locked_run_folder
 
     if resume and out is None:
         raise ConfigError("--resume continues the run in --out; name it with --out RUN.")
@@ -109,7 +109,7 @@ def map_command(
     if odometry is None:
         dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
     # The lock is taken before --overwrite clears anything (a timestamped folder is new).
-    lock = run_lock(out) if out is not None else contextlib.nullcontext()
+    lock = locked_run_folder(out) if out is not None else contextlib.nullcontext()
     with lock:
         if cfg is None:
             run = Run.open(out)
@@ -138,6 +138,12 @@ def map_command(
         if live is not None:
             summary["viewer"] = live.summary()
             run.write_json(run.map_summary, summary)
+    if summary.get("already_complete"):
+        from rich.console import Console
+
+        Console().print(f"{run.root}: already complete (every keyframe and the final pass); "
+                        "nothing to resume. Pass --force to train it again from its "
+                        "checkpoint.", highlight=False)
     _print_summary(run.root, summary)
     if live is not None:
         keep_serving(live)

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from panomap.config import Config
-from panomap.errors import DataError
+from panomap.errors import DataError, Interrupted
 from panomap.run.folder import RunFolder
 from panomap.runlock import locked
 
@@ -46,16 +46,39 @@ class Run(RunFolder):
             if resume and (self.checkpoint.is_file()
                            or (self.root / LEGACY_CHECKPOINT_NAME).is_file()):
                 trainer.load_checkpoint(self.checkpoint, force=force)
+                if not force and self._finished(trainer):  # --force replays it anyway
+                    return {**self.read_json(self.map_summary), "already_complete": True}
             history = LossHistory(self.loss_json, self.loss_png, cfg.loss)
             trainer.callbacks.extend([history, *callbacks])
             t0 = time.perf_counter()
-            summary = trainer.run(progress=progress)
+            try:
+                summary = trainer.run(progress=progress)
+            except Interrupted as stop:  # checkpointed: say how to go on
+                history.save()
+                raise Interrupted(f"{self.root}: {stop}; continue with {self._resume_hint()}."
+                                  ) from None
             history.save()
             self.metrics.unlink(missing_ok=True)  # it scored the model that was just replaced
             summary["wall_s"] = time.perf_counter() - t0
             summary["device"] = str(dev)
             self.write_json(self.map_summary, summary)
         return summary
+
+    def _finished(self, trainer) -> bool:
+        """The checkpoint is past every keyframe and the final pass, and the map was saved."""
+        return (trainer.next_keyframe >= trainer.num_keyframes
+                and trainer.final_done >= self.config.train.final_iterations
+                and self.scene_model.is_file() and self.map_summary.is_file())
+
+    def _resume_hint(self) -> str:
+        """The command that goes on: the recorded data, sequence and reader (run.json)."""
+        info = self._data_info()
+        if "data" not in info:
+            return "Run.train(resume=True)"
+        extra = "" if info.get("sequence", "00") == "00" else f" --sequence {info['sequence']}"
+        if info.get("dataloader"):
+            extra += f" --dataloader {info['dataloader']}"
+        return f"`panomap map {info['data']}{extra} --out {self.root} --resume`"
 
     def train_tiles(self, data: str | Path | None = None, sequence: str = "00",
                     dataloader: str | None = None, device: str | None = None,

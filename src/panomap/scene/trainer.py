@@ -31,6 +31,7 @@ from panomap.scene.checkpoint import (
     save_scene_model,
     save_state,
 )
+from panomap.scene.interrupt import Interrupted, stop_on_sigint
 from panomap.scene.losses import scene_loss
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
@@ -122,7 +123,7 @@ class Trainer:
         for cb in self.callbacks:
             cb("keyframe", self, None)
 
-    def train_final(self, bar=None) -> None:
+    def train_final(self, bar=None, stop=None) -> None:
         """Consolidation over the whole memory (no 'newest' keyframe: all points are old)."""
         total = self.cfg.train.final_iterations
         if self.final_done >= total or len(self.memory) == 0:
@@ -140,6 +141,8 @@ class Trainer:
                 bar.update(1)
             if self.final_done % every == 0:
                 self.save_checkpoint()
+            if stop:
+                self.stop_here(f"at final-pass iteration {self.final_done} of {total}")
 
     @property
     def uses_rays(self) -> bool:
@@ -166,23 +169,33 @@ class Trainer:
         bar = tqdm(total=K, initial=self.next_keyframe, disable=not progress, unit="kf",
                    desc="keyframes", dynamic_ncols=True)
         every = self.cfg.train.checkpoint_every_keyframes
-        for kf in iter_keyframes(self.dataset, self.indices, self.next_keyframe, self.cfg.data,
-                                 self.cfg.sampling, self.norm):
-            self.train_keyframe(kf)
-            bar.set_postfix_str(self.postfix(), refresh=False)
-            bar.update(1)
-            if self.next_keyframe % every == 0 and self.next_keyframe < K:
-                self.save_checkpoint()
-        bar.close()
-        # The consolidation pass is most of the time on a small map: it gets its own bar.
-        final = tqdm(total=self.cfg.train.final_iterations, initial=self.final_done,
-                     disable=not progress or self.cfg.train.final_iterations == 0,
-                     desc="final pass", unit="it", dynamic_ncols=True)
-        self.train_final(final)
-        final.close()
+        with stop_on_sigint() as stop:  # Ctrl-C: checkpoint at the next step boundary
+            for kf in iter_keyframes(self.dataset, self.indices, self.next_keyframe,
+                                     self.cfg.data, self.cfg.sampling, self.norm):
+                self.train_keyframe(kf)
+                bar.set_postfix_str(self.postfix(), refresh=False)
+                bar.update(1)
+                if self.next_keyframe % every == 0 and self.next_keyframe < K:
+                    self.save_checkpoint()
+                if stop and self.next_keyframe < K:
+                    bar.close()
+                    self.stop_here(f"after keyframe {self.next_keyframe} of {K}")
+            bar.close()
+            # The consolidation pass is most of the time on a small map: it gets its own bar.
+            final = tqdm(total=self.cfg.train.final_iterations, initial=self.final_done,
+                         disable=not progress or self.cfg.train.final_iterations == 0,
+                         desc="final pass", unit="it", dynamic_ncols=True)
+            self.train_final(final, stop)
+            final.close()
         self.save_checkpoint()
         self.export()
         return self.summary()
+
+    def stop_here(self, where: str) -> None:
+        """Checkpoint now and raise :class:`Interrupted`: the state is one the uninterrupted
+        run passes through, so ``--resume`` goes on from it exactly."""
+        self.save_checkpoint()
+        raise Interrupted(f"interrupted {where}")
 
     # --- persistence ------------------------------------------------------------------------
     def save_checkpoint(self) -> Path:
