@@ -88,19 +88,25 @@ def test_idle_and_half_sent_connections_are_closed(served, monkeypatch):
 
 
 def test_a_flood_of_connections_holds_a_bounded_number_of_threads(served, monkeypatch):
-    monkeypatch.setattr(viewer_server._Handler, "timeout", 5.0)
+    import select
+
+    monkeypatch.setattr(viewer_server._Handler, "timeout", 30.0)  # the held ones stay held
     port = served.httpd.server_address[1]
     before = threading.active_count()
     flood = [socket.create_connection(("127.0.0.1", port)) for _ in range(200)]
     try:
-        time.sleep(1.0)
+        # Every connection beyond the bound is answered 503 and closed, not queued; the
+        # kernel's accept order is not the connect order, so count them, whichever they are.
+        busy, waiting, deadline = 0, set(flood), time.monotonic() + 30
+        while busy < 200 - viewer_server.MAX_CONNECTIONS and time.monotonic() < deadline:
+            readable, _, _ = select.select(list(waiting), [], [], 1.0)
+            for s in readable:
+                busy += s.recv(64).startswith(b"HTTP/1.0 503")
+                waiting.discard(s)
+        assert busy == 200 - viewer_server.MAX_CONNECTIONS
         assert threading.active_count() - before <= viewer_server.MAX_CONNECTIONS
-        # Those beyond the bound were answered 503 and closed, not queued.
-        late = flood[-1]
-        late.settimeout(5)
-        assert late.recv(64).startswith(b"HTTP/1.0 503")
     finally:
         for s in flood:
             s.close()
-    time.sleep(6.0)  # the held ones time out, and the server serves again
+    time.sleep(1.0)  # the held ones see their clients go, and the server serves again
     assert _status(port, "127.0.0.1") == 200

@@ -126,6 +126,9 @@ class ViewerServer:
 
 class _Server(ThreadingHTTPServer):
     daemon_threads = True
+    # The listen backlog (socketserver's default is 5): a burst beyond it is not refused but
+    # stalls in the kernel's handshake retries for seconds, instead of a quick 503 from here.
+    request_queue_size = 128
 
     def __init__(self, *args, **kwargs) -> None:
         self._slots = threading.BoundedSemaphore(MAX_CONNECTIONS)
