@@ -52,9 +52,12 @@ def _one_sentence(res: subprocess.CompletedProcess, *names: str) -> str:
     {"hidden_dim": 40000},  # 6.4 GB before this check
     {"grid_levels": 100000, "encoding": "hash_grid"},  # 52 GB
     {"num_hidden_layers": 10**7},  # 5.4 GB RSS after 96 s
-    # Inside every bound, but 4 GiB of MLPs that the file's tensors do not hold.
+    # Over the MLP budget (4 GiB of weights), though each field is inside its own bound.
     {"hidden_dim": 4096, "num_hidden_layers": 32, "semantic_hidden_dim": 4096,
      "semantic_num_hidden_layers": 32},
+    # Inside every bound, but 512 MiB of MLPs that the file's tensors do not hold.
+    {"hidden_dim": 4096, "num_hidden_layers": 4, "semantic_hidden_dim": 4096,
+     "semantic_num_hidden_layers": 4},
     # Inside the bounds, a 1 GiB grid table the file does not hold (Fourier weights).
     {"encoding": "sparse_grid", "grid_levels": 16, "grid_log2_table_size": 24},
 ])
@@ -80,6 +83,13 @@ def test_every_size_field_of_the_model_config_has_an_upper_bound():
         assert bounded, f"model.{name} has no upper bound"
         with pytest.raises(ConfigError, match=f"'model.{name}'"):
             config_from_dict({"model": {name: bounded[0].le + 1}}, "x.yaml")
+
+
+def test_mlps_above_their_budget_are_refused_in_the_config():
+    with pytest.raises(ConfigError, match="'model' is invalid.*above the bound of 134,217,728"):
+        config_from_dict({"model": {"hidden_dim": 4096, "num_hidden_layers": 9}}, "x.yaml")
+    config_from_dict({"model": {"hidden_dim": 4096, "num_hidden_layers": 4,
+                                "semantic_hidden_dim": 4096, "semantic_num_hidden_layers": 4}})
 
 
 def test_a_grid_table_above_its_budget_is_refused_in_the_config():

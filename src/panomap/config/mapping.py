@@ -25,6 +25,10 @@ MAX_GRID_FEATURES = 16
 # Rows x features of a feature grid's table (levels * 2^log2_table_size * features): 2^28
 # float32 numbers are 1 GiB, and training keeps two Adam moments beside it.
 MAX_GRID_ENTRIES = 1 << 28
+# Hidden-layer weights of both MLPs (width^2 x layers, summed): 2^27 float32 are 512 MiB, so a
+# run's own config.yaml cannot ask `map --resume` to build gigabytes before its checkpoint is
+# read (the widest presets use 4 x 256^2 per MLP, 2^18 each).
+MAX_MLP_WEIGHTS = 1 << 27
 
 
 class DataConfig(Section):
@@ -92,6 +96,17 @@ class ModelConfig(Section):
     save_dtype: Literal["float32", "float16"] = Field(
         "float32", description="Precision of the saved grid features (the query map's size)."
     )
+
+    @model_validator(mode="after")
+    def _mlps_fit(self) -> ModelConfig:
+        weights = (self.hidden_dim ** 2 * self.num_hidden_layers
+                   + self.semantic_hidden_dim ** 2 * self.semantic_num_hidden_layers)
+        if weights > MAX_MLP_WEIGHTS:
+            raise ValueError(
+                f"hidden_dim^2 x num_hidden_layers + semantic_hidden_dim^2 x "
+                f"semantic_num_hidden_layers is {weights:,} weights, above the bound of "
+                f"{MAX_MLP_WEIGHTS:,} (512 MiB of float32)")
+        return self
 
     @model_validator(mode="after")
     def _grid_table_fits(self) -> ModelConfig:
