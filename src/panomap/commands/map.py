@@ -109,6 +109,10 @@ def _print_summary(run_dir: Path, s: dict) -> None:
     from rich.console import Console
     from rich.table import Table
 
+    if s.get("already_complete"):
+        Console().print(f"{run_dir}: already complete (every keyframe and the final pass); "
+                        "nothing to resume. Pass --force to train it again from its "
+                        "checkpoint.", highlight=False)
     table = Table(title=f"panomap map: {run_dir}", show_header=False)
     table.add_column("what", style="bold")
     table.add_column("value")

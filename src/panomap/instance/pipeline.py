@@ -27,6 +27,7 @@ from panomap.instance.fit import fit_car
 from panomap.instance.layout import InstanceFiles
 from panomap.instance.panoptic import CAR_TRAIN_ID, face_labels, merge_cars, write_panoptic_ply
 from panomap.io.atomic import atomic_write, atomic_write_text
+from panomap.io.swap import new_folder
 
 if TYPE_CHECKING:
     import torch
@@ -124,8 +125,17 @@ def run_instances(files: InstanceFiles, dataset, cfg: InstanceConfig, keyframe_e
     else:
         skipped = {c.instance_id: len(c.points) for c in cars if len(c.points) < cfg.min_points}
         cars = [c for c in cars if len(c.points) >= cfg.min_points]
-    out_dir = files.instances_dir
-    out_dir.mkdir(parents=True, exist_ok=True)
+    # Everything goes into a new folder that replaces RUN/instances whole when it is complete:
+    # a kill leaves the old folder (and its eval.json, which scored it), never a mix.
+    with new_folder(files.instances_dir) as out_dir:
+        summary = _complete_into(out_dir, files, cars, skipped, prior, prior_path, cfg,
+                                 progress)
+    return summary
+
+
+def _complete_into(out_dir: Path, files: InstanceFiles, cars: list[CarObservation],
+                   skipped: dict[int, int], prior, prior_path: Path, cfg: InstanceConfig,
+                   progress: bool) -> InstanceSummary:
     records, items, failed = complete_cars(cars, prior, cfg, out_dir, progress)
     summary = InstanceSummary(records, skipped, failed)
     scene = _scene_arrays(files.mesh_path)
@@ -139,5 +149,6 @@ def run_instances(files: InstanceFiles, dataset, cfg: InstanceConfig, keyframe_e
            "cars": records,
            "skipped_sparse": {str(k): v for k, v in summary.skipped_sparse.items()},
            "failed": failed, "min_points": cfg.min_points}
-    atomic_write_text(files.instances_json, json.dumps(doc, indent=1) + "\n")
+    # The new folder's own instances.json: files.instances_json once the folder is swapped in.
+    atomic_write_text(out_dir / files.instances_json.name, json.dumps(doc, indent=1) + "\n")
     return summary

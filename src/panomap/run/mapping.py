@@ -93,15 +93,16 @@ def _map_tiles(cls, data, out, config, sequence, dataloader, resume, overwrite, 
 def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overwrite, force,
              odometry, device, progress, callbacks) -> tuple[Run, dict]:
     from panomap.io import open_dataset
-    from panomap.runlock import run_lock
+    from panomap.run.refusal import locked_run_folder
 
     if resume and odometry is None:
         odometry = cls(out).odometry  # a run mapped on estimated poses resumes on them
     dataset = None
     if odometry is None:  # opened first: a bad path is one sentence before any folder is made
         dataset = open_dataset(data, sequence=sequence, dataloader=dataloader, **reader)
-    # The lock is taken before --overwrite clears anything (a timestamped folder is new).
-    with run_lock(out) if out is not None else contextlib.nullcontext():
+    # The lock is taken before --overwrite clears anything (a timestamped folder is new); a
+    # folder this call made is removed again if the command is refused before any result.
+    with locked_run_folder(out) if out is not None else contextlib.nullcontext():
         if resume:
             run = cls.open(out)
             if not run.config_path.is_file():

@@ -16,8 +16,9 @@ import time
 from pathlib import Path
 
 from panomap.config import Config
-from panomap.errors import DataError
+from panomap.errors import DataError, Interrupted
 from panomap.run.folder import RunFolder
+from panomap.runlock import locked
 
 
 class Run(RunFolder):
@@ -45,11 +46,19 @@ class Run(RunFolder):
             if resume and (self.checkpoint.is_file()
                            or (self.root / LEGACY_CHECKPOINT_NAME).is_file()):
                 trainer.load_checkpoint(self.checkpoint, force=force)
+                if not force and self._finished(trainer):  # --force replays it anyway
+                    return {**self.read_json(self.map_summary), "already_complete": True}
             history = LossHistory(self.loss_json, self.loss_png, cfg.loss)
             trainer.callbacks.extend([history, *callbacks])
             t0 = time.perf_counter()
-            summary = trainer.run(progress=progress)
+            try:
+                summary = trainer.run(progress=progress)
+            except Interrupted as stop:  # checkpointed: say how to go on
+                history.save()
+                raise Interrupted(f"{self.root}: {stop}; continue with {self._resume_hint()}."
+                                  ) from None
             history.save()
+            self.metrics.unlink(missing_ok=True)  # it scored the model that was just replaced
             summary["wall_s"] = time.perf_counter() - t0
             summary["device"] = str(dev)
             self.write_json(self.map_summary, summary)
@@ -81,6 +90,22 @@ class Run(RunFolder):
                        odometry, device, workers, ray_address,
                        Path(storage) if storage is not None else None, progress, callbacks)
 
+    def _finished(self, trainer) -> bool:
+        """The checkpoint is past every keyframe and the final pass, and the map was saved."""
+        return (trainer.next_keyframe >= trainer.num_keyframes
+                and trainer.final_done >= self.config.train.final_iterations
+                and self.scene_model.is_file() and self.map_summary.is_file())
+
+    def _resume_hint(self) -> str:
+        """The command that goes on: the recorded data, sequence and reader (run.json)."""
+        info = self._data_info()
+        if "data" not in info:
+            return "Run.train(resume=True)"
+        extra = "" if info.get("sequence", "00") == "00" else f" --sequence {info['sequence']}"
+        if info.get("dataloader"):
+            extra += f" --dataloader {info['dataloader']}"
+        return f"`panomap map {info['data']}{extra} --out {self.root} --resume`"
+
     def train_tiles(self, data: str | Path | None = None, sequence: str | None = None,
                     dataloader: str | None = None, device: str | None = None,
                     resume: bool = False, workers: int | None = None,
@@ -106,6 +131,7 @@ class Run(RunFolder):
         self.write_json(self.map_summary, summary)
         return summary
 
+    @locked
     def mesh(self, mesh_cfg=None, device: str | None = None, progress: bool = True):
         """Write RUN/mesh/scene.ply; returns the :class:`panomap.mesh.scene_mesh.SceneMesh`."""
         from panomap.mesh.scene_mesh import mesh_scene
@@ -113,8 +139,10 @@ class Run(RunFolder):
         self.require_model()
         cfg = mesh_cfg if mesh_cfg is not None else self.config.mesh
         self.use_threads()
+        self.metrics.unlink(missing_ok=True)  # it scored the mesh about to be replaced
         return mesh_scene(self.scene_map(device), cfg, self.mesh_path, progress=progress)
 
+    @locked
     def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
                  device: str | None = None) -> dict:
         """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json."""
@@ -131,6 +159,7 @@ class Run(RunFolder):
         self.write_json(self.metrics, out)
         return out
 
+    @locked
     def complete_instances(self, dataset=None, cfg: Config | None = None, cars=None,
                            device: str | None = None, progress: bool = True):
         """Complete the cars with the category prior; writes instances/ and mesh/panoptic.ply.
@@ -165,6 +194,7 @@ class Run(RunFolder):
             out.write_json(out.metrics, metrics)
         return metrics
 
+    @locked
     def render(self, panoptic: bool = False, out: Path | None = None, title: str = "") -> Path:
         """A PNG of RUN/mesh/scene.ply (or the panoptic mesh, completed cars coloured one by
         one), bird's-eye with a scale bar and oblique, with a class legend; default

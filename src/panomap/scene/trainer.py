@@ -31,12 +31,19 @@ from panomap.scene.checkpoint import (
     save_scene_model,
     save_state,
 )
+from panomap.scene.interrupt import Interrupted, stop_on_sigint
 from panomap.scene.losses import scene_loss
 from panomap.scene.model import SceneModel, model_bytes
 from panomap.scene.normalize import Normalizer, make_normalizer
 from panomap.scene.preprocess import keyframe_indices
 from panomap.scene.replay import FIELDS as REPLAY_FIELDS
 from panomap.scene.replay import ReplayMemory
+from panomap.scene.resume_check import (
+    check_memory,
+    check_optimizer,
+    check_position,
+    check_weights,
+)
 from panomap.scene.sampling import Pool, Sampler
 from panomap.scene.stream import iter_keyframes
 
@@ -121,7 +128,7 @@ class Trainer:
         for cb in self.callbacks:
             cb("keyframe", self, None)
 
-    def train_final(self, bar=None) -> None:
+    def train_final(self, bar=None, stop=None) -> None:
         """Consolidation over the whole memory (no 'newest' keyframe: all points are old)."""
         total = self.cfg.train.final_iterations
         if self.final_done >= total or len(self.memory) == 0:
@@ -139,6 +146,8 @@ class Trainer:
                 bar.update(1)
             if self.final_done % every == 0:
                 self.save_checkpoint()
+            if stop:
+                self.stop_here(f"at final-pass iteration {self.final_done} of {total}")
 
     @property
     def uses_rays(self) -> bool:
@@ -165,23 +174,33 @@ class Trainer:
         bar = tqdm(total=K, initial=self.next_keyframe, disable=not progress, unit="kf",
                    desc="keyframes", dynamic_ncols=True)
         every = self.cfg.train.checkpoint_every_keyframes
-        for kf in iter_keyframes(self.dataset, self.indices, self.next_keyframe, self.cfg.data,
-                                 self.cfg.sampling, self.norm):
-            self.train_keyframe(kf)
-            bar.set_postfix_str(self.postfix(), refresh=False)
-            bar.update(1)
-            if self.next_keyframe % every == 0 and self.next_keyframe < K:
-                self.save_checkpoint()
-        bar.close()
-        # The consolidation pass is most of the time on a small map: it gets its own bar.
-        final = tqdm(total=self.cfg.train.final_iterations, initial=self.final_done,
-                     disable=not progress or self.cfg.train.final_iterations == 0,
-                     desc="final pass", unit="it", dynamic_ncols=True)
-        self.train_final(final)
-        final.close()
+        with stop_on_sigint() as stop:  # Ctrl-C: checkpoint at the next step boundary
+            for kf in iter_keyframes(self.dataset, self.indices, self.next_keyframe,
+                                     self.cfg.data, self.cfg.sampling, self.norm):
+                self.train_keyframe(kf)
+                bar.set_postfix_str(self.postfix(), refresh=False)
+                bar.update(1)
+                if self.next_keyframe % every == 0 and self.next_keyframe < K:
+                    self.save_checkpoint()
+                if stop and self.next_keyframe < K:
+                    bar.close()
+                    self.stop_here(f"after keyframe {self.next_keyframe} of {K}")
+            bar.close()
+            # The consolidation pass is most of the time on a small map: it gets its own bar.
+            final = tqdm(total=self.cfg.train.final_iterations, initial=self.final_done,
+                         disable=not progress or self.cfg.train.final_iterations == 0,
+                         desc="final pass", unit="it", dynamic_ncols=True)
+            self.train_final(final, stop)
+            final.close()
         self.save_checkpoint()
         self.export()
         return self.summary()
+
+    def stop_here(self, where: str) -> None:
+        """Checkpoint now and raise :class:`Interrupted`: the state is one the uninterrupted
+        run passes through, so ``--resume`` goes on from it exactly."""
+        self.save_checkpoint()
+        raise Interrupted(f"interrupted {where}")
 
     # --- persistence ------------------------------------------------------------------------
     def save_checkpoint(self) -> Path:
@@ -218,10 +237,14 @@ class Trainer:
             torch_rng = state["rng"]["torch"]
             if not isinstance(torch_rng, torch.Tensor) or torch_rng.dtype != torch.uint8:
                 raise TypeError("rng")
+            check_position(state, path, self.num_keyframes)
+            check_memory(state["memory"], path, self.cfg.model.num_classes)
+            check_weights(state["model"], self.model, path)
             self.norm = norm
             self.sampler.norm = self.norm
             load_weights(self.model, state["model"], path)
             self.opt.load_state_dict(state["optimizer"])
+            check_optimizer(self.opt, path)
             self.memory.load_state_dict(state["memory"])
             self.next_keyframe = int(state["next_keyframe"])
             self.final_done = int(state["final_done"])
