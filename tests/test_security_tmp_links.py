@@ -151,3 +151,22 @@ def test_a_link_anywhere_in_the_run_is_refused_even_where_no_stage_writes(mapped
     (run / "notes" / "x").symlink_to(Path.home())
     res = subprocess.run([*PANOMAP, "mesh", str(run), "-q"], capture_output=True, text=True)
     assert res.returncode == 2 and "notes/x: is a link to" in res.stderr, res.stderr
+
+
+def test_instances_with_links_at_its_temp_names_leaves_the_target_untouched(viewer_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(viewer_run, run)
+    victim = tmp_path / "victim"
+    victim.write_bytes(VICTIM_TEXT)
+    outputs = [run / "instances", run / "mesh" / "panoptic.ply", run / "instances.json",
+               *sorted((run / "instances").rglob("*"))]
+    planted = _plant(outputs, victim)
+    argv = [*PANOMAP, "instances", str(run), "--set", "instance.fit_iterations=4", "-q"]
+    res = subprocess.run(argv, capture_output=True, text=True)
+    assert res.returncode == 2 and "is a link to" in res.stderr, res.stderr
+    assert victim.read_bytes() == VICTIM_TEXT
+    for link in planted:
+        link.unlink()
+    res = subprocess.run(argv, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert victim.read_bytes() == VICTIM_TEXT
