@@ -107,3 +107,27 @@ def test_truncated_ply_names_the_file(tmp_path, real_scans):
     write_folder_poses(tmp_path, poses[:1])
     with pytest.raises(DataError, match=r"000000\.ply: is not a readable PLY point cloud"):
         open_dataset(tmp_path)[0]
+
+
+def test_without_poses_the_one_dispatcher_reads_the_scans_for_odometry(tmp_path, real_scans,
+                                                                      kitti_copy):
+    scans, _ = real_scans
+    for s in scans:
+        write_folder_scan(tmp_path, s.index, s.points, s.remission, s.semantic, s.instance)
+    with pytest.raises(DataError, match="has no poses file"):
+        open_dataset(tmp_path)
+    ds = open_dataset(tmp_path, require_poses=False)
+    assert isinstance(ds, FolderDataset) and len(ds) == 3
+    assert np.array_equal(ds.poses, np.tile(np.eye(4), (3, 1, 1)))
+    assert np.array_equal(ds[1].points, scans[1].points)
+    # A SemanticKITTI sequence without poses.txt and calib.txt (KITTI's test sequences).
+    seq = next(kitti_copy.rglob("poses.txt")).parent
+    (seq / "poses.txt").unlink()
+    (seq / "calib.txt").unlink()
+    with pytest.raises(DataError, match="poses file is missing|calib"):
+        open_dataset(kitti_copy)
+    kitti = open_dataset(kitti_copy, require_poses=False)
+    bins = sorted((seq / "velodyne").glob("*.bin"))
+    assert isinstance(kitti, SemanticKittiSequence) and len(kitti) == len(bins) >= 2
+    assert np.array_equal(kitti[0].pose, np.eye(4))
+    assert kitti.num_labelled() == len(list((seq / "labels").glob("*.label")))

@@ -12,7 +12,6 @@ import pytest
 from panomap.errors import DataError
 from panomap.io import open_dataset
 from panomap.io.ouster import OusterCapture, sensor_shape, write_ouster_capture
-from panomap.odometry.scans import open_unposed
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +31,7 @@ def capture(tmp_path_factory) -> tuple[Path, list[np.ndarray], list[np.ndarray]]
 
 def test_frames_read_back(capture):
     pcap, ranges, refl = capture
-    scans = open_unposed(pcap)
+    scans = open_dataset(pcap, require_poses=False)
     assert type(scans).name == "ouster" and len(scans) == 3
     np.testing.assert_allclose(np.diff(scans.times), 0.1, atol=1e-6)
     for i in range(3):

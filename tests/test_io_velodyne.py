@@ -9,7 +9,6 @@ import pytest
 from panomap.errors import DataError
 from panomap.io import open_dataset
 from panomap.io.velodyne import VLP16_ELEVATION_DEG, VelodyneCapture, write_vlp16_capture
-from panomap.odometry.scans import open_unposed
 
 
 def test_vlp16_rotations_read_back(tmp_path):
@@ -17,7 +16,7 @@ def test_vlp16_rotations_read_back(tmp_path):
     pcap = write_vlp16_capture(tmp_path / "drive.pcap", distances, rotations=3)
     with pytest.raises(DataError, match="holds no poses; map it with --odometry kiss-icp"):
         open_dataset(pcap)
-    scans = open_unposed(pcap)
+    scans = open_dataset(pcap, require_poses=False)
     assert type(scans).name == "velodyne" and scans.model == "VLP16" and len(scans) >= 2
     np.testing.assert_allclose(np.diff(scans.times), 0.1, atol=2e-3)
     s = scans[1]

@@ -22,7 +22,6 @@ from panomap.io import open_dataset
 from panomap.io.poses import read_kitti_poses, read_tum_poses
 from panomap.odometry.kiss import estimate_poses
 from panomap.odometry.metrics import ate_rmse_m, pose_errors, umeyama_se3
-from panomap.odometry.scans import open_unposed
 from panomap.run import Run, RunFolder
 from panomap.run.odometry import read_trajectory
 from panomap.run.view import trajectory
@@ -64,7 +63,8 @@ def unposed(tiny_city, tmp_path_factory) -> Path:
 
 def test_kiss_icp_tracks_the_true_trajectory(unposed, tiny_city):
     gt = open_dataset(tiny_city).poses
-    est = estimate_poses(open_unposed(unposed), Config().odometry, progress=False)
+    scans = open_dataset(unposed, require_poses=False)
+    est = estimate_poses(scans, Config().odometry, progress=False)
     err = pose_errors(est, gt)
     # The car drives 6 m; poses left at the start would be metres off.
     assert err["trajectory_m"] > 5.0

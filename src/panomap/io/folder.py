@@ -24,6 +24,7 @@ from panomap.io.atomic import atomic_write
 from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
     detect_pose_format,
+    identity_poses,
     orthonormal_poses,
     read_kitti_poses,
     read_tum,
@@ -117,8 +118,10 @@ class FolderDataset(ScanFiles):
         path = Path(path)
         return path.is_dir() and any(p.suffix in SCAN_SUFFIXES for p in _scan_dir(path).iterdir())
 
-    def __init__(self, root: Path | str, sequence: str | int | None = None) -> None:
+    def __init__(self, root: Path | str, sequence: str | int | None = None, *,
+                 require_poses: bool = True) -> None:
         # ``sequence`` is accepted for a uniform interface; a folder holds a single sequence.
+        # ``require_poses=False``: the scans alone, every pose the identity (for odometry).
         self._root = Path(root)
         if not self._root.is_dir():
             raise DataError(f"{self._root}: no such folder.")
@@ -132,6 +135,10 @@ class FolderDataset(ScanFiles):
             if p.suffix == ".bin"
         }
         self.label_paths = [self._label_path(i) for i in range(len(self.scan_paths))]
+        if not require_poses:
+            self.poses_path, self.pose_format, self.times = None, None, None
+            self._poses, self.pose_quaternions = identity_poses(len(self.scan_paths))
+            return
         self.poses_path = self._find_poses()
         self.pose_format = detect_pose_format(self.poses_path)
         # Rotations as quaternions too, which ``panomap convert`` writes to /tf bit for bit.

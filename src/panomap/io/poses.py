@@ -91,6 +91,13 @@ def rotation_matrices(quats: np.ndarray) -> np.ndarray:
     return Rotation.from_quat(np.asarray(quats, np.float64).reshape(-1, 4)).as_matrix()
 
 
+def identity_poses(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` identity poses and their quaternions (x, y, z, w): scans read without poses."""
+    quats = np.zeros((n, 4))
+    quats[:, 3] = 1.0
+    return np.tile(np.eye(4), (n, 1, 1)), quats
+
+
 def orthonormal_poses(poses: np.ndarray, where: Path | str) -> tuple[np.ndarray, np.ndarray]:
     """``poses`` with each rotation replaced by the nearest true rotation, and its quaternion.
 

@@ -53,12 +53,15 @@ def detect_dataloader(path: Path) -> type:
 
 
 def open_dataset(
-    path: Path | str, sequence: str | int = "00", dataloader: str | None = None, **options
+    path: Path | str, sequence: str | int = "00", dataloader: str | None = None, *,
+    require_poses: bool = True, **options
 ) -> Dataset:
     """Open ``path`` with the named dataloader, or with the one detected from the path.
 
     ``options`` (``topic``, ``base_frame`` ...) go to the recording dataloaders; options left as
     None are dropped, and one given to a format that has no use for it is an error.
+    ``require_poses=False`` reads the scans whatever poses the data has or lacks, every pose the
+    identity where there is none: what odometry estimates the poses from.
     """
     cls = dataloader_class(dataloader) if dataloader else detect_dataloader(Path(path))
     options = {k: v for k, v in options.items() if v is not None}
@@ -66,4 +69,6 @@ def open_dataset(
         flags = ", ".join("--" + k.replace("_", "-") for k in options)
         raise ConfigError(f"{path}: {flags} apply only to ROS bags and MCAP files, and this is a"
                           f" {cls.name} dataset.")
+    if not require_poses:
+        options["require_poses"] = False
     return cls(Path(path), sequence, **options)

@@ -19,6 +19,7 @@ from panomap.io.atomic import atomic_write_text
 from panomap.io.base import Scan, ScanFiles
 from panomap.io.poses import (
     camera_from_lidar_poses,
+    identity_poses,
     lidar_from_camera_poses,
     orthonormal_poses,
     read_calib,
@@ -66,7 +67,11 @@ class SemanticKittiSequence(ScanFiles):
     def detect(cls, path: Path) -> bool:
         return looks_like_semantic_kitti(path)
 
-    def __init__(self, root: Path | str, sequence: str | int = "00") -> None:
+    def __init__(self, root: Path | str, sequence: str | int = "00", *,
+                 require_poses: bool = True) -> None:
+        """``require_poses=False``: the scans alone, every pose the identity, whatever poses
+        file there is or is not (odometry estimates the poses; KITTI's test sequences have
+        none)."""
         self.seq_dir = find_sequence_dir(Path(root), sequence)
         self._root = Path(root)
         velodyne = self.seq_dir / "velodyne"
@@ -85,9 +90,13 @@ class SemanticKittiSequence(ScanFiles):
                 self.label_paths.append(label_path)
             else:
                 self.label_paths.append(None)
-        self.calib = read_calib(self.seq_dir / "calib.txt")
+        calib = self.seq_dir / "calib.txt"
+        self.calib = read_calib(calib) if require_poses or calib.is_file() else {"Tr": np.eye(4)}
         self.tr_cam_from_velo = self.calib["Tr"]
-        self._poses, self.pose_quaternions = self._read_poses()
+        if require_poses:
+            self._poses, self.pose_quaternions = self._read_poses()
+        else:
+            self._poses, self.pose_quaternions = identity_poses(len(self.scan_paths))
         self.times = self._read_times()
 
     def _read_poses(self) -> tuple[np.ndarray, np.ndarray]:

@@ -208,10 +208,11 @@ class RunFolder:
             data = info["data"]
         sequence, dataloader = info.get("sequence") or "00", info.get("dataloader")
         if self.odometry is not None:
-            from panomap.odometry.scans import PosedScans, open_unposed
+            from panomap.odometry.scans import PosedScans
             from panomap.run.odometry import read_trajectory
 
-            scans = open_unposed(Path(data), sequence, dataloader, **info.get("options", {}))
+            scans = open_dataset(Path(data), sequence, dataloader, require_poses=False,
+                                 **info.get("options", {}))
             return PosedScans(scans, read_trajectory(self))
         return open_dataset(data, sequence=sequence, dataloader=dataloader,
                             **info.get("options", {}))

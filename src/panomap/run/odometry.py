@@ -19,9 +19,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from panomap.errors import ConfigError, DataError, PanomapError
+from panomap.io import open_dataset
 from panomap.io.poses import orthonormal_poses, read_kitti_poses, write_kitti_poses, write_tum_poses
 from panomap.odometry.kiss import SCAN_PERIOD_S, estimate_poses
-from panomap.odometry.scans import PosedScans, open_unposed
+from panomap.odometry.scans import PosedScans
 
 if TYPE_CHECKING:
     from panomap.run.folder import RunFolder
@@ -70,7 +71,7 @@ def odometry_dataset(folder: RunFolder, data: Path, method: str = "kiss-icp",
         raise ConfigError(f"--odometry {method}: unknown; choose {', '.join(METHODS)}.")
     cfg = folder.config
     options = options or {}
-    scans = open_unposed(Path(data), sequence, dataloader, **options)
+    scans = open_dataset(Path(data), sequence, dataloader, require_poses=False, **options)
     count = len(scans) if cfg.data.max_scans is None else min(cfg.data.max_scans, len(scans))
     if reuse and folder.poses_kitti.is_file():
         poses = read_trajectory(folder)
