@@ -94,3 +94,24 @@ def test_replay_state_roundtrip():
     other.load_state_dict(mem.state_dict())
     assert np.array_equal(other.data["xyz"], mem.data["xyz"])
     assert voxel_hash(np.zeros((1, 3)), 0.2).dtype == np.int64
+
+
+@pytest.mark.parametrize("max_points", [1_000_000, 3_000, 900])
+def test_the_incremental_merge_keeps_exactly_what_the_full_sort_keeps(max_points, monkeypatch):
+    def points(rng, n, centre):
+        xyz = (centre + rng.normal(0, 2.0, (n, 3))).astype(np.float32)
+        return {"xyz": xyz, "normal": np.tile(np.float32([0, 0, 1]), (n, 1)),
+                "label": rng.integers(0, 20, n).astype(np.uint8),
+                "near_instance": rng.random(n) < 0.1, "keyframe": np.full(n, 0, np.int32)}
+
+    fast, full = ReplayMemory(0.5, 2, max_points), ReplayMemory(0.5, 2, max_points)
+    monkeypatch.setattr(full, "_merge_sorted", lambda new: None)  # always the whole sort
+    rf, rg, rng = np.random.default_rng(3), np.random.default_rng(3), np.random.default_rng(4)
+    for k in range(8):  # overlapping keyframes along a street, some voxels revisited
+        kf = points(rng, 2_000, np.array([3.0 * k, 0.0, 0.0]))
+        fast.insert(kf, rf)
+        full.insert(kf, rg)
+        assert set(fast.data) == set(full.data)
+        for name in fast.data:
+            np.testing.assert_array_equal(fast.data[name], full.data[name], err_msg=name)
+    assert len(fast) == len(full) <= max_points and len(fast) > 0

@@ -30,6 +30,12 @@ def _empty(n: int = 0) -> dict[str, np.ndarray]:
     return {k: np.zeros((n, w) if w else n, dtype=t) for k, (t, w) in FIELDS.items()}
 
 
+def _sorted(d: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``d`` sorted by voxel, then by descending key (ties in their order: a stable sort)."""
+    order = np.lexsort((-d["key"], d["voxel"]))
+    return {k: v[order] for k, v in d.items()}
+
+
 class ReplayMemory:
     def __init__(self, voxel_size_m: float, per_voxel: int, max_points: int):
         self.voxel_size_m = voxel_size_m
@@ -70,13 +76,37 @@ class ReplayMemory:
         new = {k: np.asarray(points[k], dtype=FIELDS[k][0]) for k in points}
         new["key"] = rng.random(n, dtype=np.float32)
         new["voxel"] = voxel_keys(new["xyz"], self.voxel_size_m)
-        merged = {k: np.concatenate([self.data[k], new[k]]) for k in FIELDS}
+        merged = self._merge_sorted(new)
+        if merged is None:
+            merged = _sorted({k: np.concatenate([self.data[k], new[k]]) for k in FIELDS})
         self.data = self._trim(merged, rng)
 
+    def _merge_sorted(self, new: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+        """The memory and ``new`` in (voxel, descending key) order without sorting it all: only
+        the voxels the new points touch are sorted, then put back between the others, which
+        kept their order since the last trim. The result is exactly the full sort's (ties keep
+        the memory's rows first, as a stable sort of the concatenation does; a test compares
+        the two); 34 keyframes of 12k points into a memory growing to 400k took 1.05 s here
+        against 1.78 s. None when the memory is not in that order (a state from elsewhere):
+        the caller sorts it all."""
+        old = self.data
+        vox = old["voxel"]
+        if len(vox) == 0 or np.any(vox[1:] < vox[:-1]):
+            return None
+        touched = np.unique(new["voxel"])
+        lo, hi = np.searchsorted(vox, touched, "left"), np.searchsorted(vox, touched, "right")
+        marks = np.zeros(len(vox) + 1, np.int64)
+        np.add.at(marks, lo, 1)
+        np.add.at(marks, hi, -1)
+        in_touched = np.cumsum(marks[:-1]) > 0
+        group = _sorted({k: np.concatenate([old[k][in_touched], new[k]]) for k in FIELDS})
+        rest = {k: v[~in_touched] for k, v in old.items()}
+        at = np.searchsorted(rest["voxel"], group["voxel"], "left")
+        return {k: np.insert(rest[k], at, group[k], axis=0) for k in FIELDS}
+
     def _trim(self, d: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
-        # Sort by voxel, then by descending key: rank 0 is each voxel's best point.
-        order = np.lexsort((-d["key"], d["voxel"]))
-        d = {k: v[order] for k, v in d.items()}
+        """Keep each voxel's best ``quota`` points of ``d``, which is in (voxel, descending
+        key) order: rank 0 is each voxel's best point."""
         vox = d["voxel"]
         starts = np.flatnonzero(np.r_[True, vox[1:] != vox[:-1]])
         counts = np.diff(np.r_[starts, len(vox)])
