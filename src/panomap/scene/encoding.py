@@ -20,7 +20,7 @@ class FourierEncoding(nn.Module):
     def __init__(self, num_frequencies: int, sigma: float, learnable: bool = False, seed: int = 0):
         super().__init__()
         gen = torch.Generator().manual_seed(seed)
-        b = torch.randn(num_frequencies, 3, generator=gen) * sigma
+        b = torch.randn(num_frequencies, 3, generator=gen).mul_(sigma)  # in place: see hash_grid
         if learnable:
             self.B = nn.Parameter(b)
         else:

@@ -55,8 +55,11 @@ class HashGridEncoding(nn.Module):
         self._res_np, self._dense_np = res, dense  # the kernels' copies (never on a GPU)
         self.use_kernels = True  # False: always the pure-torch reference
         gen = torch.Generator().manual_seed(seed)
-        table = (torch.rand(levels * self.table_size, features, generator=gen) * 2 - 1)
-        self.table = nn.Parameter(table * init_scale)
+        # In place: the same numbers as (rand * 2 - 1) * scale, but on the meta device (the
+        # shape check of a loaded map, scene/model_check.py) an out-of-place product runs a
+        # Python decomposition that imports torch._dynamo, ~1 s for every command.
+        table = torch.rand(levels * self.table_size, features, generator=gen)
+        self.table = nn.Parameter(table.mul_(2.0).sub_(1.0).mul_(init_scale))
         self.out_dim = self.levels * self.features
 
     def corner_index(self, ijk: torch.Tensor, level: int) -> torch.Tensor:

@@ -45,7 +45,9 @@ class SparseGridEncoding(nn.Module):
             raise ValueError("sparse_grid: the finest level needs more than 2^21 cells per axis")
         self.register_buffer("resolution", torch.from_numpy(res), persistent=False)
         gen = torch.Generator().manual_seed(seed)
-        table = (torch.rand(self.capacity + 1, features, generator=gen) * 2 - 1) * init_scale
+        # In place, as hash_grid.py's table: no torch._dynamo import on the meta device.
+        table = torch.rand(self.capacity + 1, features, generator=gen).mul_(2.0).sub_(1.0)
+        table.mul_(init_scale)
         table[-1] = 0.0  # the shared row of every unallocated node
         self.table = nn.Parameter(table)
         self.register_buffer("num_rows", torch.zeros((), dtype=torch.int64))
