@@ -58,19 +58,24 @@ class _Tile:
         self.grid, self.start, self.cells = grid, start, cells  # cells: real cells per axis
         padded = -(-cells // pad_to) * pad_to
         self.values = np.full(tuple(padded + 1), np.nan, dtype=np.float32)
+        # Nodes are addressed by flat index into the C-ordered volume: one take instead of
+        # three-array fancy indexing, which was the mesher's largest Python-side cost.
+        self.flat = self.values.reshape(-1)
+        self.node_strides = np.array(self.values.strides, dtype=np.int64) // 4
+        self.corner_offsets = _CORNERS @ self.node_strides  # (8,) for a cell of one node
 
     def fill(self, field: _Field, ijk: np.ndarray) -> None:
         """Query the nodes ``ijk`` (local indices) that are not known yet."""
-        vals = self.values[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
-        todo = ijk[np.isnan(vals)]
-        if len(todo):
-            g = todo + self.start
-            self.values[todo[:, 0], todo[:, 1], todo[:, 2]] = field(self.grid.nodes(*g.T))
+        flat = ijk @ self.node_strides
+        todo = np.isnan(self.flat[flat])
+        if np.any(todo):
+            g = ijk[todo] + self.start
+            self.flat[flat[todo]] = field(self.grid.nodes(*g.T))
 
     def corner_values(self, cells: np.ndarray, step: int) -> np.ndarray:
         """(C, 8) values at the corners of cells (origins in nodes, size ``step`` nodes)."""
-        c = cells[:, None, :] + step * _CORNERS[None]
-        return self.values[c[..., 0], c[..., 1], c[..., 2]]
+        base = cells @ self.node_strides
+        return self.flat[base[:, None] + step * self.corner_offsets[None]]
 
 
 def _active(vals: np.ndarray, centre: np.ndarray | None, diag_m: float, safety: float
@@ -88,7 +93,7 @@ def _unique_nodes(nodes: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     """Distinct rows of ``nodes``; a boolean volume is much faster than np.unique(axis=0)."""
     seen = np.zeros(shape, dtype=bool)
     seen[nodes[:, 0], nodes[:, 1], nodes[:, 2]] = True
-    return np.argwhere(seen)
+    return np.stack(np.unravel_index(np.flatnonzero(seen), shape), axis=1)
 
 
 def _lattice(n: np.ndarray, step: int) -> np.ndarray:
