@@ -29,6 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
+# isort: off
+import panomap  # noqa: F401  (first: importing it sets OMP_WAIT_POLICY before torch loads)
+# isort: on
 import numpy as np
 import torch
 
