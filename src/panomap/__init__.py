@@ -9,8 +9,8 @@ from __future__ import annotations
 import os
 
 # Idle OpenMP threads (torch's) sleep instead of spinning. Between torch's many small ops a
-# spinning thread held the core that the compiled kernels' second thread needed: with two
-# threads a training step cost 1.2x the CPU for the same wall time (benchmarks/speed.py).
+# spinning thread held the core that the compiled kernels' second thread needed, so two
+# threads cost more CPU for the same wall time (docs/benchmarks-log/speed.md).
 # libgomp reads this once, when torch loads it, so it is set before any torch import;
 # panomap.device chooses the thread count. A value the user set is kept.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")

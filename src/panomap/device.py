@@ -47,9 +47,9 @@ def cpu_count() -> int:
 
 def pick_threads(setting: int | str | None = "auto") -> int:
     """Resolve a ``num_threads`` setting to a count. ``auto`` (or None) takes the cores that the
-    1-minute load average leaves free, at least one: two threads win 1.6x on an idle 2-core box
-    and lose 4x when another job holds a core, because a thread that waits for a busy core
-    stalls the others at every synchronisation (BENCHMARKS.md "Threads")."""
+    1-minute load average leaves free, at least one: two threads win on an idle 2-core box and
+    lose when another job holds a core, because a thread that waits for a busy core stalls the
+    others at every synchronisation (benchmarks/speed.py measures both)."""
     cores = cpu_count()
     if setting is None or setting == "auto":
         free = cores - os.getloadavg()[0]
@@ -78,10 +78,10 @@ def keep_freed_memory() -> None:
 
     A training step allocates and frees a dozen activation tensors of several MB; by default
     glibc maps each one fresh (mmap above its threshold) and unmaps it on free, so every step
-    page-faults ~30 MB of zeroed pages again. Keeping them (256 MB mmap threshold and top pad,
-    1 GB trim threshold) halved the page faults and cut `map`'s CPU time ~10 %
-    (benchmarks/speed.py). Peak memory is unchanged; memory freed after a peak stays with the
-    process until it exits. No-op where the C library is not glibc."""
+    page-faults those zeroed pages again. Keeping them (256 MB mmap threshold and top pad, 1 GB
+    trim threshold) halves the page faults of `map` (docs/benchmarks-log/speed.md). Peak memory
+    is unchanged; memory freed after a peak stays with the process until it exits. No-op where
+    the C library is not glibc."""
     global _ALLOCATOR_SET
     if _ALLOCATOR_SET:
         return

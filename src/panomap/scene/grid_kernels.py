@@ -27,7 +27,7 @@ from panomap.device import compute_threads
 
 # instant-NGP's spatial-hash primes, as in hash_grid.py.
 _P1, _P2 = 2_654_435_761, 805_459_861
-# Below this many points one thread does the whole call: a pool hand-off costs ~30 µs.
+# Below this many points one thread does the whole call: a pool hand-off costs tens of µs.
 _MIN_ROWS_PER_THREAD = 4096
 
 

@@ -118,8 +118,8 @@ def _analytic_terms(model, surf_xyz, surf_normal, off_grad, off_plain, cfg):
 def _fd_terms(model, surf_xyz, surf_normal, eik_xyz, off_xyz, cfg, ray_xyz=None):
     """The same terms with central-difference gradients. Every point of the step (surface,
     probes, off-surface, ray samples) goes through one encoding pass and one SDF MLP pass: one
-    grid lookup and one table gradient per step instead of four, which halved the step on the
-    CPU (benchmarks/speed.py); the semantic logits come from the surface rows of that pass."""
+    grid lookup and one table gradient per step instead of four (benchmarks/speed.py measures
+    the step); the semantic logits come from the surface rows of that pass."""
     n_norm = len(surf_xyz) if cfg.normal_points_per_iter is None else cfg.normal_points_per_iter
     n_norm = min(n_norm, len(surf_xyz)) if cfg.normal_weight > 0 else 0
     probe = torch.cat([eik_xyz, surf_xyz[:n_norm]])

@@ -47,8 +47,8 @@ def mlp(in_dim: int, hidden: int, layers: int, out_dim: int, activation: str) ->
     return nn.Sequential(*mods)
 
 
-# Points per chunk of an inference query: the (chunk, hidden) activations then stay in the
-# cache; 16k ran the 2x64 MLP ~1.5x faster than 64k chunks on this CPU (benchmarks/speed.py).
+# Points per chunk of an inference query: small enough that the (chunk, hidden) activations
+# stay in the cache, large enough to amortise the calls (benchmarks/speed.py's query rows).
 INFERENCE_CHUNK = 16_384
 
 

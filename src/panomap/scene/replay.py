@@ -86,9 +86,8 @@ class ReplayMemory:
         the voxels the new points touch are sorted, then put back between the others, which
         kept their order since the last trim. The result is exactly the full sort's (ties keep
         the memory's rows first, as a stable sort of the concatenation does; a test compares
-        the two); 34 keyframes of 12k points into a memory growing to 400k took 1.05 s here
-        against 1.78 s. None when the memory is not in that order (a state from elsewhere):
-        the caller sorts it all."""
+        the two). None when the memory is not in that order (a state from elsewhere): the
+        caller sorts it all."""
         old = self.data
         vox = old["voxel"]
         if len(vox) == 0 or np.any(vox[1:] < vox[:-1]):

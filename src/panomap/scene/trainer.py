@@ -58,8 +58,8 @@ class Trainer:
             cfg.scene.bounds_min_m, cfg.scene.bounds_max_m, dataset.poses, cfg.data.max_range_m
         )
         self.model = SceneModel(cfg.model, self.norm.half_extent_m, seed=cfg.train.seed).to(device)
-        # fused: one kernel over each parameter instead of a dozen passes (2.5x on the CPU for the
-        # 1.3 M table entries, benchmarks/speed.py); the same update rule.
+        # fused: one kernel over each parameter instead of a dozen passes over the 1.3 M table
+        # entries (docs/benchmarks-log/speed.md); the same update rule.
         self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.train.learning_rate,
                                     fused=device.type in ("cpu", "cuda"))
         s = cfg.sampling
