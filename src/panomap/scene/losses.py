@@ -33,14 +33,24 @@ def _sdf_and_grad(model: SceneModel, p_unit: torch.Tensor) -> tuple[torch.Tensor
 _AXES = torch.eye(3)
 
 
+def fd_probes(p_unit: torch.Tensor, step_m: float, half_extent_m: float) -> torch.Tensor:
+    """The six central-difference probes of each point (M,3) -> (6M,3): ``step_m`` along +x, +y,
+    +z, then -x, -y, -z, in the normalised cube of ``half_extent_m`` metres per unit."""
+    e = _AXES.to(p_unit) * (step_m / half_extent_m)
+    return torch.cat([p_unit + e[i] for i in range(3)] + [p_unit - e[i] for i in range(3)])
+
+
+def fd_difference(f_probes_m: torch.Tensor, step_m: float) -> torch.Tensor:
+    """The (M,3) gradient in world metres from F at the :func:`fd_probes` of M points."""
+    f = f_probes_m.view(6, -1)
+    return (f[:3] - f[3:]).T / (2.0 * step_m)
+
+
 def fd_gradient(model: SceneModel, p_unit: torch.Tensor, step_m: float) -> torch.Tensor:
     """Central-difference gradient of F w.r.t. world metres at ``p_unit`` (M,3): six plain
     forward passes instead of a double backward through the grid (`benchmarks/hash_grid.py`)."""
-    h = step_m / float(model.half_extent_m)
-    e = _AXES.to(p_unit) * h
-    probes = torch.cat([p_unit + e[i] for i in range(3)] + [p_unit - e[i] for i in range(3)])
-    f = model.sdf_m(probes).view(6, -1)
-    return (f[:3] - f[3:]).T / (2.0 * step_m)
+    probes = fd_probes(p_unit, step_m, float(model.half_extent_m))
+    return fd_difference(model.sdf_m(probes), step_m)
 
 
 def ray_bce(f_m: torch.Tensor, target_m: torch.Tensor, scale_m: float) -> torch.Tensor:
@@ -123,9 +133,8 @@ def _fd_terms(model, surf_xyz, surf_normal, eik_xyz, off_xyz, cfg, ray_xyz=None)
     n_norm = len(surf_xyz) if cfg.normal_points_per_iter is None else cfg.normal_points_per_iter
     n_norm = min(n_norm, len(surf_xyz)) if cfg.normal_weight > 0 else 0
     probe = torch.cat([eik_xyz, surf_xyz[:n_norm]])
-    h_step = float(cfg.finite_difference_step_m) / float(model.half_extent_m)
-    e = _AXES.to(surf_xyz) * h_step
-    parts = [surf_xyz] + [probe + e[i] for i in range(3)] + [probe - e[i] for i in range(3)]
+    step_m = float(cfg.finite_difference_step_m)
+    parts = [surf_xyz, fd_probes(probe, step_m, float(model.half_extent_m))]
     if cfg.off_surface_weight > 0:
         parts.append(off_xyz)
     if ray_xyz is not None:
@@ -135,11 +144,9 @@ def _fd_terms(model, surf_xyz, surf_normal, eik_xyz, off_xyz, cfg, ray_xyz=None)
     f = torch.split(model.sdf_net(h).squeeze(-1) * model.output_scale_m, sizes)
     ns = len(surf_xyz)
     f_surf, logits = f[0], model.semantic_net(h[:ns])
-    g = None
-    if len(probe):
-        g = (torch.stack(f[1:4]) - torch.stack(f[4:7])).T / (2.0 * cfg.finite_difference_step_m)
+    g = fd_difference(f[1], step_m) if len(probe) else None
     zero = f_surf.new_zeros(())
-    f_off = f[7] if cfg.off_surface_weight > 0 else off_xyz[:0, 0]
+    f_off = f[2] if cfg.off_surface_weight > 0 else off_xyz[:0, 0]
     terms = {
         "eik": (g.norm(dim=-1) - 1.0).abs().mean() if g is not None else zero,
         "surf": f_surf.abs().mean(),
