@@ -6,6 +6,8 @@ scans, for a config file or the CLI), ``small_config`` (a Fourier model on the s
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 from typing import ClassVar
 
@@ -153,6 +155,23 @@ TILED = {
     "tiles": {"origin_m": (0.0, -20.0)},
 }
 BORDER_TILES = ("x-1_y0", "x0_y0")
+
+
+def mapped_street(tmp: Path, mesh: bool = True) -> tuple[Path, Path]:
+    """(data, run) in ``tmp``: a tiny street (2 scans) mapped by ``panomap map`` in a process of
+    its own with 2 + 2 iterations and, with ``mesh``, meshed at 0.5 m."""
+    data = write_street(tmp / "data", num_scans=2, beams=8, azimuths=90)
+    cfg = small_config(iterations=2, final=2)
+    if mesh:
+        cfg.mesh.resolution_m = 0.5
+    dump_config(cfg, tmp / "street.yaml")
+    run = tmp / "run"
+    commands = [["map", str(data), "--config", str(tmp / "street.yaml"), "--out", str(run)]]
+    for argv in commands + ([["mesh", str(run)]] if mesh else []):
+        res = subprocess.run([sys.executable, "-m", "panomap.cli", *argv, "-q"],
+                             capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+    return data, run
 
 
 def cli(*args: str) -> None:

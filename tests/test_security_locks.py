@@ -10,9 +10,8 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from helpers import small_config, write_street
+from helpers import mapped_street
 
-from panomap.config import dump_config
 from panomap.errors import DataError
 from panomap.runlock import LOCK_NAME, run_lock
 
@@ -22,17 +21,7 @@ PANOMAP = [sys.executable, "-m", "panomap.cli"]
 @pytest.fixture(scope="module")
 def meshed(tmp_path_factory) -> Path:
     """A tiny street mapped (2 + 2 iterations) and meshed, with its data beside it."""
-    tmp = tmp_path_factory.mktemp("locks")
-    data = write_street(tmp / "data", num_scans=2, beams=8, azimuths=90)
-    cfg = small_config(iterations=2, final=2)
-    cfg.mesh.resolution_m = 0.5
-    dump_config(cfg, tmp / "street.yaml")
-    run = tmp / "run"
-    for cmd in (["map", str(data), "--config", str(tmp / "street.yaml"), "--out", str(run)],
-                ["mesh", str(run)]):
-        res = subprocess.run([*PANOMAP, *cmd, "-q"], capture_output=True, text=True)
-        assert res.returncode == 0, res.stderr
-    return run
+    return mapped_street(tmp_path_factory.mktemp("locks"))[1]
 
 
 def _snapshot(run: Path) -> dict[str, bytes]:

@@ -11,9 +11,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-from helpers import small_config, write_street
+from helpers import mapped_street
 
-from panomap.config import dump_config
 from panomap.errors import ConfigError
 from panomap.runlock import LOCK_NAME, StaleLockWarning, run_lock
 from panomap.scene.checkpoint import CHECKPOINT_NAME, load_state
@@ -24,15 +23,7 @@ PANOMAP = [sys.executable, "-m", "panomap.cli"]
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory) -> tuple[Path, Path]:
     """(data, run): a tiny street mapped to the end with 2 + 2 iterations."""
-    tmp = tmp_path_factory.mktemp("security_run")
-    data = write_street(tmp / "data", num_scans=2, beams=8, azimuths=90)
-    cfg_path = tmp / "street.yaml"
-    dump_config(small_config(iterations=2, final=2), cfg_path)
-    run = tmp / "run"
-    res = subprocess.run([*PANOMAP, "map", str(data), "--config", str(cfg_path), "--out",
-                          str(run), "-q"], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    return data, run
+    return mapped_street(tmp_path_factory.mktemp("security_run"), mesh=False)
 
 
 def _edit_config(run: Path, section: str, key: str, value) -> dict:

@@ -12,9 +12,8 @@ from pathlib import Path
 
 import pytest
 import torch
-from helpers import small_config, write_street
+from helpers import mapped_street
 
-from panomap.config import dump_config
 from panomap.errors import DataError
 from panomap.io.atomic import atomic_write, atomic_write_text, open_new
 from panomap.scene.checkpoint import CHECKPOINT_NAME, SCENE_MODEL_NAME, load_state
@@ -91,17 +90,7 @@ def test_a_killed_writers_temp_folder_is_removed_by_the_next_write(tmp_path):
 @pytest.fixture(scope="module")
 def mapped(tmp_path_factory) -> tuple[Path, Path]:
     """(data, run): a tiny street mapped and meshed with 2 + 2 iterations."""
-    tmp = tmp_path_factory.mktemp("tmp_links")
-    data = write_street(tmp / "data", num_scans=2, beams=8, azimuths=90)
-    cfg = small_config(iterations=2, final=2)
-    cfg.mesh.resolution_m = 0.5
-    dump_config(cfg, tmp / "street.yaml")
-    run = tmp / "run"
-    for argv in (["map", str(data), "--config", str(tmp / "street.yaml"), "--out", str(run)],
-                 ["mesh", str(run)]):
-        res = subprocess.run([*PANOMAP, *argv, "-q"], capture_output=True, text=True)
-        assert res.returncode == 0, res.stderr
-    return data, run
+    return mapped_street(tmp_path_factory.mktemp("tmp_links"))
 
 
 def _outputs(run: Path) -> list[Path]:
