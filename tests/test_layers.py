@@ -90,7 +90,7 @@ LAYERS = (
     ("scene", "mesh", "odometry"),
     ("config",),
     ("io", "device", "runlock"),
-    ("errors",),
+    ("errors", "version"),
 )
 
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import os
 
+from panomap.version import __version__
+
 # Idle OpenMP threads (torch's) sleep instead of spinning. Between torch's many small ops a
 # spinning thread held the core that the compiled kernels' second thread needed, so two
 # threads cost more CPU for the same wall time (docs/benchmarks-log/speed.md).
@@ -15,7 +17,6 @@ import os
 # panomap.device chooses the thread count. A value the user set is kept.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-__version__ = "0.1.0"
 __all__ = ["Config", "Run", "__version__"]
 
 

@@ -16,7 +16,6 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from panomap import __version__
 from panomap.commands import (
     baseline,
     bench,
@@ -36,6 +35,7 @@ from panomap.commands import (
     view,
 )
 from panomap.errors import Interrupted, PanomapError
+from panomap.version import __version__
 
 app = typer.Typer(
     name="panomap",

@@ -170,7 +170,7 @@ class RunFolder:
         keyword arguments, e.g. a recording's topic) and which poses the map used (``poses``:
         ``"data"`` or an odometry method; None keeps the recorded one), so later stages need
         only the run."""
-        from panomap import __version__
+        from panomap.version import __version__
 
         info = self._data_info()
         info |= {"data": str(Path(data).resolve()), "sequence": sequence,
