@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import glob
 import os
 import shutil
 import signal
@@ -73,13 +72,26 @@ def scratch_prefix(path: Path) -> str:
     return f".{path.name}.{os.getpid()}."
 
 
-def _remove_stale_scratch(path: Path) -> None:
-    """Remove the temp folders that killed writers of ``path`` left (their PID no longer runs);
-    a link among them is unlinked, never followed."""
-    for old in path.parent.glob(f".{glob.escape(path.name)}.*{_SCRATCH_SUFFIX}"):
-        pid = old.name[len(path.name) + 2:].split(".", 1)[0]
-        if pid.isdigit() and not _alive(int(pid)):
-            _remove(old)
+_SWEPT: set[str] = set()  # folders whose dead writers' temps this process has removed
+
+
+def _remove_stale_scratch(folder: Path) -> None:
+    """Remove the temp folders that killed writers left in ``folder`` (``.NAME.PID.XXX.tmp``
+    whose PID no longer runs); a link among them is unlinked, never followed. Once per folder
+    and process: a folder of many outputs (the simulator's spill parts) would otherwise be
+    listed again on every write."""
+    key = os.path.realpath(folder)
+    if key in _SWEPT:
+        return
+    _SWEPT.add(key)
+    with os.scandir(folder) as entries:
+        names = [e.name for e in entries]
+    for name in names:
+        if not (name.startswith(".") and name.endswith(_SCRATCH_SUFFIX)):
+            continue
+        parts = name[1:-len(_SCRATCH_SUFFIX)].rsplit(".", 2)  # NAME, PID, mkdtemp's letters
+        if len(parts) == 3 and parts[1].isdigit() and not _alive(int(parts[1])):
+            _remove(Path(folder) / name)
 
 
 def _alive(pid: int) -> bool:
@@ -110,7 +122,7 @@ def atomic_write(path: Path, write: Callable[[Path], object], suffix: str = "",
     if path.is_symlink():
         raise DataError(f"{path}: is a link to {os.path.realpath(path)}; panomap does not write "
                         "through links, so replace it with a plain file.")
-    _remove_stale_scratch(path)
+    _remove_stale_scratch(path.parent)
     scratch = Path(tempfile.mkdtemp(prefix=scratch_prefix(path), suffix=_SCRATCH_SUFFIX,
                                     dir=path.parent))
     name = path.name if same_name or path.name.endswith(suffix) else path.name + suffix
@@ -146,9 +158,13 @@ def open_new(path: Path):
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically."""
-    return atomic_write(path, lambda tmp: tmp.write_bytes(data))
+    def write(tmp: Path) -> None:
+        with open_new(tmp) as fh:  # O_EXCL | O_NOFOLLOW inside the private folder as well
+            fh.write(data)
+
+    return atomic_write(path, write)
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically."""
-    return atomic_write(path, lambda tmp: tmp.write_text(text))
+    return atomic_write_bytes(path, text.encode("utf-8"))
