@@ -211,6 +211,9 @@ class TrainConfig(Section):
         240, ge=0, description="Extra iterations over the whole replay memory after the stream."
     )
     learning_rate: float = Field(1e-2, gt=0.0)
+    final_lr_fraction: float = Field(
+        1.0, gt=0.0, le=1.0, description="The step size at the end of the final pass, as a "
+        "fraction of learning_rate (cosine decay over the pass; 1 = constant).")
     checkpoint_every_keyframes: int = Field(10, ge=1)
     seed: int = 0
     device: Literal["auto", "cpu", "cuda"] = "auto"

@@ -205,8 +205,12 @@ def weld(vertices: np.ndarray, faces: np.ndarray, shared: np.ndarray | None = No
     idx = np.arange(len(vertices)) if shared is None else np.flatnonzero(shared)
     remap = np.arange(len(vertices))
     if len(idx):
-        _, first, inverse = np.unique(np.round(vertices[idx], 8), axis=0, return_index=True,
-                                      return_inverse=True)
+        # Rows as 24-byte keys: np.unique on one void column is ~3x faster than axis=0
+        # (benchmarks/speed.py times `mesh`); + 0.0 turns -0.0 into 0.0, which bytes would not
+        # equate.
+        rows = np.ascontiguousarray(np.round(vertices[idx], 8) + 0.0, dtype=np.float64)
+        _, first, inverse = np.unique(rows.view(np.dtype((np.void, 24))).reshape(-1),
+                                      return_index=True, return_inverse=True)
         remap[idx] = idx[first][inverse.reshape(-1)]
     f = remap[faces]
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]

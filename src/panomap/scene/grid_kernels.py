@@ -75,19 +75,24 @@ def _corners(px, py, pz, r, dense, mask, rows, weights):
 
 @numba.njit(nogil=True, cache=True, boundscheck=False)
 def encode_rows(p, table, res, dense, mask, out, start, stop):  # pragma: no cover - compiled
-    """out[start:stop] = the encoding of p[start:stop]."""
+    """out[start:stop] = the encoding of p[start:stop].
+
+    Levels outside, points inside: one level's rows (512 kB at the default table size) stay in
+    the core's L2 cache for the whole slice, where a point-by-point order touched all levels'
+    5 MB for every point (faster on this CPU: benchmarks/hash_grid_backends.py)."""
     levels, feats = res.shape[0], table.shape[1]
     size = mask + 1
     one = np.float32(1.0)
     rows = np.empty(8, np.int64)
     weights = np.empty(8, np.float32)
-    for i in range(start, stop):
-        px = min(max(p[i, 0], -one), one) + one
-        py = min(max(p[i, 1], -one), one) + one
-        pz = min(max(p[i, 2], -one), one) + one
-        for lev in range(levels):
-            _corners(px, py, pz, res[lev], dense[lev], mask, rows, weights)
-            base, col = lev * size, lev * feats
+    for lev in range(levels):
+        r, d = res[lev], dense[lev]
+        base, col = lev * size, lev * feats
+        for i in range(start, stop):
+            px = min(max(p[i, 0], -one), one) + one
+            py = min(max(p[i, 1], -one), one) + one
+            pz = min(max(p[i, 2], -one), one) + one
+            _corners(px, py, pz, r, d, mask, rows, weights)
             if feats == 2:  # the default preset: two running sums in registers
                 f0 = np.float32(0.0)
                 f1 = np.float32(0.0)

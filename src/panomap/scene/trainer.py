@@ -20,6 +20,7 @@ from panomap.config import Config
 from panomap.device import use_threads
 from panomap.io.base import Dataset
 from panomap.io.voxels import voxel_keys
+from panomap.scene.adam import FusedAdam
 from panomap.scene.checkpoint import (
     CHECKPOINT_NAME,
     check_normalizer,
@@ -59,9 +60,11 @@ class Trainer:
         )
         self.model = SceneModel(cfg.model, self.norm.half_extent_m, seed=cfg.train.seed).to(device)
         # fused: one kernel over each parameter instead of a dozen passes over the 1.3 M table
-        # entries (docs/benchmarks-log/speed.md); the same update rule.
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.train.learning_rate,
-                                    fused=device.type in ("cpu", "cuda"))
+        # entries (docs/benchmarks-log/speed.md); the same update rule. FusedAdam, not
+        # torch.optim.Adam, which imports torch's compiler (scene/adam.py says why).
+        self.opt = (FusedAdam(self.model.parameters(), lr=cfg.train.learning_rate)
+                    if device.type in ("cpu", "cuda")
+                    else torch.optim.Adam(self.model.parameters(), lr=cfg.train.learning_rate))
         s = cfg.sampling
         self.memory = ReplayMemory(s.replay_voxel_size_m, s.replay_points_per_voxel,
                                    s.replay_max_points)
@@ -139,6 +142,7 @@ class Trainer:
         lo, hi = self.norm.unit_box(xyz.min(axis=0), xyz.max(axis=0))
         every = self.cfg.train.checkpoint_every_keyframes * self.cfg.train.iterations_per_keyframe
         while self.final_done < total:
+            self._final_lr(self.final_done / total)
             self.step(pool, lo, hi)
             self.final_done += 1
             if bar is not None:
@@ -148,6 +152,15 @@ class Trainer:
                 self.save_checkpoint()
             if stop:
                 self.stop_here(f"at final-pass iteration {self.final_done} of {total}")
+
+    def _final_lr(self, done: float) -> None:
+        """Cosine decay from learning_rate to final_lr_fraction of it over the final pass: the
+        last steps settle the table instead of moving it by the full step size. Set from the
+        pass's position each step, so a resumed run continues the same schedule."""
+        t = self.cfg.train
+        scale = t.final_lr_fraction + (1.0 - t.final_lr_fraction) * 0.5 * (1 + np.cos(np.pi * done))
+        for group in self.opt.param_groups:
+            group["lr"] = t.learning_rate * float(scale)
 
     @property
     def uses_rays(self) -> bool:
