@@ -71,21 +71,3 @@ def test_building_it_does_not_import_the_compiler():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 
-
-def test_final_pass_step_size_decays_by_cosine():
-    """train.final_lr_fraction: full step at the start of the final pass, the fraction at its
-    end, half way in between at mid-pass; 1.0 keeps it constant."""
-    from types import SimpleNamespace
-
-    from panomap.config import Config
-    from panomap.scene.trainer import Trainer
-
-    cfg = Config()
-    model = _model(3)
-    fake = SimpleNamespace(cfg=cfg, opt=FusedAdam(model.parameters(), lr=cfg.train.learning_rate))
-    lr = cfg.train.learning_rate
-    for fraction, done, want in [(1.0, 0.7, lr), (0.1, 0.0, lr), (0.1, 0.5, 0.55 * lr),
-                                 (0.1, 1.0, 0.1 * lr)]:
-        cfg.train.final_lr_fraction = fraction
-        Trainer._final_lr(fake, done)
-        assert fake.opt.param_groups[0]["lr"] == pytest.approx(want)

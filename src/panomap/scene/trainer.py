@@ -46,6 +46,7 @@ from panomap.scene.resume_check import (
     check_weights,
 )
 from panomap.scene.sampling import Pool, Sampler
+from panomap.scene.schedule import final_pass_lr
 from panomap.scene.stream import iter_keyframes
 
 
@@ -142,7 +143,8 @@ class Trainer:
         lo, hi = self.norm.unit_box(xyz.min(axis=0), xyz.max(axis=0))
         every = self.cfg.train.checkpoint_every_keyframes * self.cfg.train.iterations_per_keyframe
         while self.final_done < total:
-            self._final_lr(self.final_done / total)
+            for group in self.opt.param_groups:
+                group["lr"] = final_pass_lr(self.cfg.train, self.final_done / total)
             self.step(pool, lo, hi)
             self.final_done += 1
             if bar is not None:
@@ -152,15 +154,6 @@ class Trainer:
                 self.save_checkpoint()
             if stop:
                 self.stop_here(f"at final-pass iteration {self.final_done} of {total}")
-
-    def _final_lr(self, done: float) -> None:
-        """Cosine decay from learning_rate to final_lr_fraction of it over the final pass: the
-        last steps settle the table instead of moving it by the full step size. Set from the
-        pass's position each step, so a resumed run continues the same schedule."""
-        t = self.cfg.train
-        scale = t.final_lr_fraction + (1.0 - t.final_lr_fraction) * 0.5 * (1 + np.cos(np.pi * done))
-        for group in self.opt.param_groups:
-            group["lr"] = t.learning_rate * float(scale)
 
     @property
     def uses_rays(self) -> bool:
