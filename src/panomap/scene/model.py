@@ -38,7 +38,9 @@ def mlp(in_dim: int, hidden: int, layers: int, out_dim: int, activation: str) ->
             nn.init.uniform_(lin.weight, -bound, bound)
             mods += [lin, Sine()]
         else:
-            mods += [lin, nn.ReLU()]
+            # In place: a training step's ReLU then rewrites the layer's output instead of
+            # streaming a second copy of each (rows, hidden) activation through memory.
+            mods += [lin, nn.ReLU(inplace=True)]
     out = nn.Linear(hidden, out_dim)
     if activation == "sine":  # SIREN initialises its linear output layer like the hidden ones
         bound = math.sqrt(6.0 / hidden) / 30.0
