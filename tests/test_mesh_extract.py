@@ -69,9 +69,9 @@ def test_tiles_weld_into_the_same_mesh_as_one_marching_cubes_call():
     i, j, k = np.meshgrid(*[np.arange(n) for n in g.shape], indexing="ij")
     vol = sphere(g.nodes(i.ravel(), j.ravel(), k.ravel())).reshape(g.shape)
     v, f, _, _ = marching_cubes(vol, 0.0, allow_degenerate=False)
-    ref = weld(g.origin_m + v * g.step_m, f)  # the same welding as the tiles get
-    assert len(tiled.faces) == len(ref.faces)
-    assert len(tiled.vertices) == len(ref.vertices)
+    ref_v, ref_f = weld(g.origin_m + v * g.step_m, f)  # the same welding as the tiles get
+    assert len(tiled.faces) == len(ref_f)
+    assert len(tiled.vertices) == len(ref_v)
     m = reconstruction_metrics(tiled.vertices, g.origin_m + v * g.step_m, threshold_m=1e-4)
     assert m["chamfer_l1_m"] < 1e-6
     radius = np.linalg.norm(tiled.vertices, axis=1)

@@ -191,8 +191,11 @@ def _maybe_shared(verts: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return border | np.all(off, axis=1)
 
 
-def weld(vertices: np.ndarray, faces: np.ndarray, shared: np.ndarray | None = None):
-    """Merge vertices shared by neighbouring tiles and drop the triangles that collapse.
+def weld(vertices: np.ndarray, faces: np.ndarray, shared: np.ndarray | None = None
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """Merge vertices shared by neighbouring tiles and drop the triangles that collapse: the
+    welded (vertices, faces). Plain arrays, not a trimesh.Trimesh: importing trimesh cost
+    `mesh` about a second of CPU for a container (benchmarks/speed.py times `mesh`).
 
     A vertex on a tile border is computed from the same two node values in both tiles, so the
     copies agree to rounding (compared at 1e-8 m, as trimesh does) and only the ``shared`` ones
@@ -200,8 +203,6 @@ def weld(vertices: np.ndarray, faces: np.ndarray, shared: np.ndarray | None = No
     whose value is exactly 0 give zero-area triangles that only collapse once the copies of
     their vertex are merged, so such faces are removed after welding.
     """
-    import trimesh
-
     idx = np.arange(len(vertices)) if shared is None else np.flatnonzero(shared)
     remap = np.arange(len(vertices))
     if len(idx):
@@ -217,7 +218,7 @@ def weld(vertices: np.ndarray, faces: np.ndarray, shared: np.ndarray | None = No
     used = np.zeros(len(vertices), dtype=bool)
     used[f.reshape(-1)] = True
     new_index = np.cumsum(used) - 1
-    return trimesh.Trimesh(vertices[used], new_index[f], process=False)
+    return vertices[used], new_index[f].astype(np.int64, copy=False)
 
 
 def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
@@ -256,6 +257,6 @@ def extract_mesh(sdf_fn: SdfFn, grid: Grid, coarse_to_fine: bool = True,
     if not all_f:
         return MeshResult(np.zeros((0, 3)), np.zeros((0, 3), np.int64), field.count,
                           time.perf_counter() - t0)
-    mesh = weld(np.concatenate(all_v), np.concatenate(all_f), np.concatenate(all_shared))
-    return MeshResult(np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int64),
-                      field.count, time.perf_counter() - t0)
+    vertices, faces = weld(np.concatenate(all_v), np.concatenate(all_f),
+                           np.concatenate(all_shared))
+    return MeshResult(vertices, faces, field.count, time.perf_counter() - t0)
