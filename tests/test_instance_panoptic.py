@@ -118,11 +118,12 @@ def test_a_car_the_prior_does_not_fit_keeps_the_scene_faces_and_is_marked(tmp_pa
     car = CarObservation(7, pts, np.tile([0.0, -6.0, 1.7], (600, 1)), box)
     prior = CarPrior.load(resolve_prior("priors/car.pt"))
     fast = dict(fit_iterations=10, fit_max_points=300, grid_resolution=32)
-    records, items, failed = complete_cars([car], prior, InstanceConfig(
+    records, items, failed, seconds = complete_cars([car], prior, InstanceConfig(
         **fast, max_fit_residual_m=0.01), tmp_path, progress=False)
     assert not failed and records[0]["completion"] == "scene"
+    assert list(seconds) == [7] and seconds[7] > 0  # each fit's CPU seconds, for the summary
     assert records[0]["residual_m"] > 0.01 and items[0][1] is None
-    kept, _, _ = complete_cars([car], prior, InstanceConfig(**fast, max_fit_residual_m=10.0),
+    kept, _, _, _ = complete_cars([car], prior, InstanceConfig(**fast, max_fit_residual_m=10.0),
                                tmp_path, progress=False)
     assert kept[0]["completion"] == "prior"
     # In the map the scene's car faces stay and take the instance id; the road stays stuff.

@@ -59,17 +59,20 @@ def instances(
     summary = run.complete_instances(dataset, cfg, cars=cars, device=device,
                                      progress=not quiet)
     table = Table(title=f"instances ({time.monotonic() - began:.0f} s)")
-    for col in ("id", "points", "length m", "flipped", "fit loss", "residual m", "map has"):
+    for col in ("id", "points", "length m", "flipped", "fit loss", "residual m", "map has",
+                "fit CPU s"):
         table.add_column(col, justify="right")
     for r in summary.completed:
         table.add_row(str(r["instance_id"]), str(r["num_points"]), f"{r['size_m'][0]:.2f}",
                       "yes" if r["flipped"] else "no", f"{r['fit_loss']:.4f}",
-                      f"{r['residual_m']:.3f}", r["completion"])
+                      f"{r['residual_m']:.3f}", r["completion"],
+                      f"{summary.fit_cpu_s.get(r['instance_id'], float('nan')):.1f}")
     con = Console()
     con.print(table)
     con.print(f"completed {len(summary.completed)} cars; skipped "
               f"{len(summary.skipped_sparse)} with < {cfg.instance.min_points} points; "
-              f"{len(summary.failed)} failed; scene mesh "
+              f"{len(summary.failed)} failed; "
+              f"{sum(summary.fit_cpu_s.values()):.1f} CPU s of fitting; scene mesh "
               f"{'merged' if summary.scene_mesh_used else 'not found (cars only)'}; "
               f"wrote {summary.panoptic_path}")
 

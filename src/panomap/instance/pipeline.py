@@ -14,6 +14,7 @@ marks it ``"completion": "scene"`` (``"prior"`` where the completed mesh replace
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -40,6 +41,7 @@ class InstanceSummary:
     failed: list[int] = field(default_factory=list)
     panoptic_path: Path | None = None
     scene_mesh_used: bool = False
+    fit_cpu_s: dict[int, float] = field(default_factory=dict)  # instance id -> CPU s of its fit
 
 
 def resolve_prior(path: str | Path) -> Path:
@@ -78,21 +80,26 @@ def _write_car(path: Path, mesh, instance_id: int) -> None:
 
 
 def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_dir: Path,
-                  progress: bool = True) -> tuple[list[dict], list[tuple], list[int]]:
-    """Fit every car; write its mesh and points; return (records, merge items, failed ids).
+                  progress: bool = True
+                  ) -> tuple[list[dict], list[tuple], list[int], dict[int, float]]:
+    """Fit every car; write its mesh and points; return (records, merge items, failed ids,
+    CPU seconds of each fit). The seconds stay out of instances.json, which the same seed
+    writes byte for byte again.
 
     A merge item is (instance id, completed mesh or None, box): None where the residual is over
     the threshold and the scene's own geometry stays."""
     from tqdm import tqdm
 
-    records, items, failed = [], [], []
+    records, items, failed, seconds = [], [], [], {}
     (out_dir / "observed").mkdir(parents=True, exist_ok=True)
     for car in tqdm(cars, desc="cars", unit="car", disable=not progress):
         atomic_write(out_dir / "observed" / f"{car.instance_id}.npz",
                      lambda tmp, car=car: np.savez_compressed(
                          tmp, points=car.points.astype(np.float32),
                          origins=car.origins.astype(np.float32)), ".npz")
+        cpu0 = time.process_time()  # CPU, not wall: the figure #31 targets, steady on a shared box
         result = fit_car(prior, car.box, car.points, car.origins, cfg)
+        fit_cpu_s = time.process_time() - cpu0
         if result is None:
             failed.append(car.instance_id)
             continue
@@ -106,7 +113,8 @@ def complete_cars(cars: list[CarObservation], prior, cfg: InstanceConfig, out_di
                         "residual_m": result.residual_m,
                         "completion": "prior" if fits else "scene",
                         "flipped": result.flipped, "mesh": f"{car.instance_id}.ply"})
-    return records, items, failed
+        seconds[car.instance_id] = fit_cpu_s
+    return records, items, failed, seconds
 
 
 def run_instances(files: InstanceFiles, dataset, cfg: InstanceConfig, keyframe_every: int,
@@ -136,8 +144,8 @@ def run_instances(files: InstanceFiles, dataset, cfg: InstanceConfig, keyframe_e
 def _complete_into(out_dir: Path, files: InstanceFiles, cars: list[CarObservation],
                    skipped: dict[int, int], prior, prior_path: Path, cfg: InstanceConfig,
                    progress: bool) -> InstanceSummary:
-    records, items, failed = complete_cars(cars, prior, cfg, out_dir, progress)
-    summary = InstanceSummary(records, skipped, failed)
+    records, items, failed, seconds = complete_cars(cars, prior, cfg, out_dir, progress)
+    summary = InstanceSummary(records, skipped, failed, fit_cpu_s=seconds)
     scene = _scene_arrays(files.mesh_path)
     summary.scene_mesh_used = scene is not None
     if scene is None:
