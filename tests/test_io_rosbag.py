@@ -216,7 +216,7 @@ def test_damaged_message_inside_an_intact_mcap(recordings, tmp_path, capsys):
 
 def test_recording_options_refused_for_other_formats(tiny_city, capsys):
     err = _fail(["info", str(tiny_city), "--topic", "/points"], capsys)
-    assert "--topic apply only to ROS bags and MCAP files" in err
+    assert "dataset has no use for --topic (it takes no options)" in err
 
 
 def test_convert_writes_every_scan(tiny_city, tmp_path):

@@ -36,6 +36,10 @@ class DataConfig(Section):
     max_range_m: float = Field(80.0, gt=0.0, description="Drop returns farther than this.")
     remove_dynamic: bool = Field(True, description="Drop outliers (raw 1) and moving classes.")
     max_scans: int | None = Field(None, ge=1, description="Use only the first N scans.")
+    min_frame_rotation_share: float = Field(
+        0.8, gt=0.0, le=1.0, description="A recording's frame (Ouster, Velodyne) that covers "
+        "less than this share of a full rotation (0-1: columns, or azimuth) is partial and "
+        "dropped; map --keep-partial-frames keeps it.")
 
 
 class OdometryConfig(Section):

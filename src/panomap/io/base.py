@@ -111,36 +111,58 @@ class ScanReader:
 
 
 class CaptureReader(ScanReader):
-    """A sensor capture (pcap) read front to back: no poses of its own (every pose the identity)
-    and no labels. Scan ``i`` is found by streaming; going back restarts the stream.
+    """A sensor recording (pcap, OSF, packet bag) read front to back: no poses of its own (every
+    pose the identity) and no labels. Scan ``i`` is found by streaming; going back restarts the
+    stream.
 
-    Subclasses implement ``_frames()``, yielding (time_s, frame), and call ``_index_frames``.
+    Subclasses implement ``_frames()``, yielding (time_s, frame, share of a rotation covered),
+    set ``sensor`` and ``fields`` (for ``info``) and call ``_index_frames``. A frame covering less
+    than ``min_share`` of a rotation (a capture that starts or stops mid-turn, a few packets) is
+    partial: it is dropped, and counted in ``dropped_frames``, unless ``keep_partial``.
     """
 
     times: np.ndarray
+    sensor: str = "?"
+    fields: tuple[str, ...] = ()
+    dropped_frames: int = 0
 
-    def _frames(self) -> Iterator[tuple[float, Any]]:
+    def _frames(self) -> Iterator[tuple[float, Any, float]]:
         raise NotImplementedError
 
-    def _index_frames(self, sensor: str, require_poses: bool, empty: str) -> None:
-        """Refuse to be mapped without poses, then read every frame's time once."""
+    def _index_frames(self, sensor: str, require_poses: bool, empty: str,
+                      min_share: float | None = None, keep_partial: bool = False) -> None:
+        """Refuse to be mapped without poses, then read every frame's time and coverage once."""
         if require_poses:
-            raise DataError(f"{self._root}: {sensor} capture holds no poses; map it with "
+            raise DataError(f"{self._root}: {sensor} recording holds no poses; map it with "
                             "--odometry kiss-icp.")
+        # The share is the config's data.min_frame_rotation_share, passed in by whoever opens
+        # the recording (io cannot import the config); None filters nothing.
+        share = 0.0 if min_share is None else float(min_share)
         self._iter: Iterator | None = None
         self._next = 0
-        self.times = np.array([t for t, _ in self._frames()])
+        kept, times, self.dropped_frames = [], [], 0
+        for position, (t, _, covered) in enumerate(self._frames()):
+            if covered < share and not keep_partial:
+                self.dropped_frames += 1
+                continue
+            kept.append(position)
+            times.append(t)
+        self._kept = kept  # scan index -> position of its frame in the stream
+        self.times = np.array(times, dtype=np.float64)
         if len(self.times) == 0:
-            raise DataError(f"{self._root}: holds no complete {empty}.")
+            what = (f" ({self.dropped_frames} partial, each covering less than {share:.0%} of a "
+                    "rotation; --keep-partial-frames keeps them)" if self.dropped_frames else "")
+            raise DataError(f"{self._root}: holds no complete {empty}{what}.")
         self._poses = np.tile(np.eye(4), (len(self.times), 1, 1))
 
     def _frame(self, index: int, what: str) -> Any:
         """Frame ``index`` (checked) of the stream, which is restarted only to go back."""
-        if self._iter is None or index < self._next:
+        position = self._kept[index]
+        if self._iter is None or position < self._next:
             self._iter, self._next = self._frames(), 0
-        for _, frame in self._iter:
+        for _, frame, _ in self._iter:
             self._next += 1
-            if self._next - 1 == index:
+            if self._next - 1 == position:
                 return frame
         raise DataError(f"{self._root}: {what} {index} could not be read again.")
 

@@ -1,13 +1,18 @@
-"""Ouster captures: a ``.pcap`` of lidar packets and its JSON sensor metadata, via ``ouster-sdk``.
+"""Ouster recordings through ``ouster-sdk``: the frame-to-scan conversion they share, and the
+pcap capture (a ``.pcap`` of lidar packets with its JSON sensor metadata).
 
-``CAPTURE.pcap`` is read with the metadata ``CAPTURE.json`` beside it (or the only ``.json`` in
-its folder). Each lidar frame becomes a scan: the SDK's XYZ look-up table turns the range image
-into sensor-frame points (returns with range 0 are dropped) and REFLECTIVITY is the remission.
-A capture holds no poses, so it is mapped with ``--odometry kiss-icp``.
+The metadata of ``CAPTURE.pcap`` is ``--metadata FILE``, else ``CAPTURE.json`` beside it; that
+JSON must have Ouster metadata's keys. Whether the pcap is an Ouster capture is told from its own
+packets (:mod:`panomap.io.sniff`), never from a JSON nearby. OSF files and ouster_ros packet bags
+(:mod:`panomap.io.ouster_osf`, :mod:`panomap.io.ouster_bag`) carry their metadata inside.
 
-Frames are read in order from the packets; indexing forwards continues the pass and indexing
-backwards starts a new one, which suits the trainer's increasing keyframe order. This reader is
-the optional extra ``panomap[sensors]``.
+Each lidar frame becomes a scan: the SDK's XYZ look-up table turns the range image into
+sensor-frame points (returns with range 0 are dropped) and REFLECTIVITY is the remission. A
+frame whose valid columns cover less than the given share of its column window (ouster-sdk's
+``complete()`` is the all-columns case) is partial and dropped unless kept. A recording holds no
+poses, so it is mapped with ``--odometry kiss-icp``. Frames are read in order; indexing forwards
+continues the pass and backwards starts a new one, which suits the trainer's keyframe order.
+These readers are the optional extra ``panomap[sensors]``.
 """
 
 from __future__ import annotations
@@ -23,64 +28,70 @@ from panomap.io import checks
 from panomap.io.atomic import atomic_write, atomic_write_text
 from panomap.io.base import CaptureReader, Scan
 from panomap.io.extras import require
+from panomap.io.sniff import is_ouster_json, pcap_kinds, pcap_payload_sizes
+
+FRAME_OPTIONS = ("keep_partial_frames", "min_frame_rotation_share")
 
 
-def metadata_path(pcap: Path) -> Path | None:
-    pcap = Path(pcap)
-    same = pcap.with_suffix(".json")
-    if same.is_file():
-        return same
-    others = sorted(pcap.parent.glob("*.json"))
-    return others[0] if len(others) == 1 else None
+def column_share(frame, info) -> float:
+    """The share of the sensor's column window that holds valid columns in ``frame``."""
+    first, last = info.format.column_window
+    window = (last - first) % frame.w + 1
+    return float(min(1.0, np.count_nonzero(frame.status & 1) / window))
 
 
-def is_ouster_capture(path: Path) -> bool:
-    path = Path(path)
-    return path.is_file() and path.suffix == ".pcap" and metadata_path(path) is not None
+class OusterRecording(CaptureReader):
+    """Frames read with ouster-sdk; subclasses say how to open the source (``_open``)."""
 
+    options: ClassVar[tuple[str, ...]] = FRAME_OPTIONS
+    what: ClassVar[str] = "Ouster recording"
 
-class OusterCapture(CaptureReader):
-    """``--dataloader ouster``: the frames of an Ouster pcap, every pose the identity."""
-
-    name: ClassVar[str] = "ouster"
-
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return is_ouster_capture(path)
-
-    def __init__(self, root: Path | str, sequence: str | int | None = None, *,
-                 require_poses: bool = True) -> None:
-        require("ouster.sdk", "sensors", "reading Ouster captures")
+    def _open_recording(self, root: Path | str, require_poses: bool,
+                        min_frame_rotation_share: float | None,
+                        keep_partial_frames: bool | None) -> None:
+        require("ouster.sdk", "sensors", f"reading an {self.what}")
         self._root = Path(root)
-        if not self._root.is_file():
-            raise DataError(f"{self._root}: no such Ouster capture (.pcap) file.")
-        self.meta = metadata_path(self._root)
-        if self.meta is None:
-            raise DataError(f"{self._root}: has no JSON sensor metadata beside it "
-                            f"({self._root.with_suffix('.json').name}).")
-        self._index_frames("an Ouster", require_poses, f"lidar frame for {self.meta.name}")
+        if not self._root.exists():
+            raise DataError(f"{self._root}: no such {self.what}.")
+        self._index_frames(f"an {self.what}", require_poses, "lidar frame",
+                           min_frame_rotation_share, bool(keep_partial_frames))
 
     def _open(self):
+        raise NotImplementedError
+
+    def _open_sdk(self, url: str, **kwargs):
         from ouster.sdk import open_source
 
         try:
-            return open_source(str(self._root), meta=[str(self.meta)])
+            return open_source(url, **kwargs)
         except Exception as err:  # the SDK wraps its parse errors in SourceURLException
-            raise DataError(f"{self._root}: ouster-sdk cannot read it with {self.meta.name} "
+            raise DataError(f"{self._root}: ouster-sdk cannot read it "
                             f"({' '.join(str(err).split())}).") from None
 
-    def _frames(self) -> Iterator[tuple[float, object]]:
-        """(first column timestamp in s, frame) of every frame, in capture order."""
+    def _frames(self) -> Iterator[tuple[float, object, float]]:
+        """(first column timestamp in s, frame, column share) of every frame, in order."""
         import ouster.sdk.core as core
 
         source = self._open()
         self.info = source.sensor_info[0]
-        for item in source:
-            frame = item if isinstance(item, core.LidarFrame) else item[0]
-            if frame is None:
-                continue
-            stamps = frame.timestamp[frame.timestamp > 0]
-            yield (float(stamps[0]) * 1e-9 if len(stamps) else 0.0), frame
+        fmt = self.info.format
+        self.sensor = (f"Ouster {self.info.prod_line} ({fmt.pixels_per_column} beams x "
+                       f"{fmt.columns_per_frame} columns, {self.info.config.lidar_mode}, "
+                       f"{fmt.udp_profile_lidar})")
+        try:
+            for item in source:
+                frame = item if isinstance(item, core.LidarFrame) else item[0]
+                if frame is None:
+                    continue
+                self.fields = tuple(frame.fields)
+                stamps = frame.timestamp[frame.timestamp > 0]
+                yield ((float(stamps[0]) * 1e-9 if len(stamps) else 0.0), frame,
+                       column_share(frame, self.info))
+        except DataError:
+            raise
+        except Exception as err:  # a truncated file: the SDK raises RuntimeError
+            raise DataError(f"{self._root}: ouster-sdk stopped reading it "
+                            f"({' '.join(str(err).split())}).") from None
 
     def __getitem__(self, index: int) -> Scan:
         import ouster.sdk.core as core
@@ -94,6 +105,77 @@ class OusterCapture(CaptureReader):
         points = xyz[keep].astype(np.float32)
         checks.check_points(f"{self._root} frame {index}", points)
         return Scan(index, points, rem[keep], self._poses[index].copy(), path=self._root)
+
+
+def lidar_packet_size(meta: Path) -> int | None:
+    """The lidar packet size the sensor metadata ``meta`` describes (None if unreadable)."""
+    import ouster.sdk.core as core
+
+    try:
+        return core.PacketFormat(core.SensorInfo(Path(meta).read_text())).lidar_packet_size
+    except Exception:  # the SDK raises RuntimeError/ValueError on a JSON it cannot parse
+        return None
+
+
+def find_metadata(pcap: Path) -> Path:
+    """The metadata of ``pcap`` when --metadata is not given: ``CAPTURE.json``, else the one
+    Ouster metadata JSON in its folder whose lidar packets have the size the capture's have
+    (matched on content, so a stray JSON or a Velodyne capture's neighbour is never taken)."""
+    require("ouster.sdk", "sensors", "reading Ouster captures")
+    same = pcap.with_suffix(".json")
+    if same.is_file():
+        return same
+    sizes = pcap_payload_sizes(pcap)
+    fits = [j for j in sorted(pcap.parent.glob("*.json"))
+            if is_ouster_json(j) and lidar_packet_size(j) in sizes]
+    if len(fits) == 1:
+        return fits[0]
+    which = (f"{len(fits)} JSON files there fit its packets ({', '.join(j.name for j in fits)})"
+             if fits else f"no JSON there is Ouster metadata for its packets ({same.name} is "
+             "not there)")
+    raise DataError(f"{pcap}: {which}; name its sensor metadata with --metadata FILE.")
+
+
+def is_ouster_pcap(path: Path) -> bool:
+    path = Path(path)
+    return path.is_file() and path.suffix == ".pcap" and "ouster" in pcap_kinds(path)
+
+
+class OusterCapture(OusterRecording):
+    """``--dataloader ouster``: the frames of an Ouster pcap, every pose the identity."""
+
+    name: ClassVar[str] = "ouster"
+    options: ClassVar[tuple[str, ...]] = ("metadata", *FRAME_OPTIONS)
+    what: ClassVar[str] = "Ouster capture"
+
+    @classmethod
+    def detect(cls, path: Path) -> bool:
+        return is_ouster_pcap(path)
+
+    def __init__(self, root: Path | str, sequence: str | int | None = None, *,
+                 metadata: Path | str | None = None, require_poses: bool = True,
+                 min_frame_rotation_share: float | None = None,
+                 keep_partial_frames: bool | None = None) -> None:
+        root = Path(root)
+        if not root.is_file():
+            raise DataError(f"{root}: no such Ouster capture (.pcap) file.")
+        self.meta = find_metadata(root) if metadata is None else Path(metadata)
+        if not self.meta.is_file():
+            raise DataError(f"{self.meta}: no such metadata file (--metadata).")
+        if not is_ouster_json(self.meta):
+            raise DataError(f"{self.meta}: is not Ouster sensor metadata (a JSON with "
+                            "beam_altitude_angles and lidar_mode, or sensor_info).")
+        size = lidar_packet_size(self.meta)
+        sizes = pcap_payload_sizes(root)
+        if size not in sizes:
+            raise DataError(f"{root}: {self.meta.name} describes {size}-byte lidar packets and "
+                            f"the capture has none (its UDP payloads: "
+                            f"{', '.join(map(str, sorted(sizes)))} bytes); name the sensor's "
+                            "metadata with --metadata FILE.")
+        self._open_recording(root, require_poses, min_frame_rotation_share, keep_partial_frames)
+
+    def _open(self):
+        return self._open_sdk(str(self._root), meta=[str(self.meta)])
 
 
 def write_ouster_capture(pcap: Path, ranges_mm: list[np.ndarray],

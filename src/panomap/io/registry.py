@@ -1,8 +1,11 @@
-"""Which dataloader reads a path: detected from the path, or named with ``--dataloader NAME``.
+"""Which dataloader reads a path: detected from the path's own content, or named with
+``--dataloader NAME``.
 
 Adding a format means one module with a class following :class:`panomap.io.base.Dataset`, with a
-``name``, a ``detect(path) -> bool`` classmethod and an ``__init__(root, sequence)``, plus one line
-in :data:`DATALOADERS`. Detection tries them in order, so the most specific format comes first.
+``name``, a ``detect(path) -> bool`` classmethod, an ``__init__(root, sequence, **options)`` and
+the ``options`` it takes, plus one line in :data:`DATALOADERS`. ``detect`` looks only at the
+path itself (a pcap's packets, a bag's message types: :mod:`panomap.io.sniff`), never at files
+beside it. When two dataloaders recognise a path, detection names both and asks for one.
 """
 
 from __future__ import annotations
@@ -14,19 +17,35 @@ from panomap.errors import ConfigError, DataError
 from panomap.io.base import Dataset
 from panomap.io.folder import FolderDataset
 from panomap.io.ouster import OusterCapture
+from panomap.io.ouster_bag import OusterBag
+from panomap.io.ouster_osf import OusterOsf
 from panomap.io.rosbag import RosbagDataset
 from panomap.io.semantic_kitti import SemanticKittiSequence
 from panomap.io.velodyne import VelodyneCapture
+from panomap.io.velodyne_bag import VelodyneBag
 
 DATALOADERS: dict[str, type] = {
     RosbagDataset.name: RosbagDataset,
+    OusterBag.name: OusterBag,
+    VelodyneBag.name: VelodyneBag,
     OusterCapture.name: OusterCapture,
+    OusterOsf.name: OusterOsf,
     VelodyneCapture.name: VelodyneCapture,
     SemanticKittiSequence.name: SemanticKittiSequence,
     FolderDataset.name: FolderDataset,
 }
 # Dataloaders that take recording options (--topic, --base-frame, --sensor-frame, --odom-topic).
 RECORDING_DATALOADERS = (RosbagDataset.name,)
+RECORDING_OPTIONS = ("topic", "base_frame", "sensor_frame", "odom_topic")
+# A SemanticKITTI root also holds scan files; it is read as KITTI, not as a folder of scans.
+SHADOWS = {SemanticKittiSequence.name: FolderDataset.name}
+# Options a config supplies to every dataloader; the ones that have no use for them ignore them.
+CONFIG_OPTIONS = ("min_frame_rotation_share",)
+
+
+def accepted_options(cls: type) -> tuple[str, ...]:
+    return getattr(cls, "options", RECORDING_OPTIONS if cls.name in RECORDING_DATALOADERS
+                   else ())
 
 
 def dataloader_class(name: str) -> type:
@@ -43,12 +62,18 @@ def detect_dataloader(path: Path) -> type:
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: no such file or folder.")
-    for cls in DATALOADERS.values():
-        if cls.detect(path):
-            return cls
+    found = [cls for cls in DATALOADERS.values() if cls.detect(path)]
+    names = {cls.name for cls in found}
+    found = [cls for cls in found if not any(SHADOWS.get(n) == cls.name for n in names)]
+    if len(found) > 1:
+        raise ConfigError(f"{path}: could be read by {' or by '.join(c.name for c in found)}; "
+                          f"choose one with --dataloader {found[0].name}.")
+    if found:
+        return found[0]
     raise DataError(
         f"{path}: is neither a SemanticKITTI dataset (sequences/ or velodyne/), a folder of"
-        " .ply/.pcd/.bin scans, nor a ROS bag, an MCAP file or a .pcap capture."
+        " .ply/.pcd/.bin scans, a ROS bag or MCAP file, an Ouster OSF file, nor a .pcap of"
+        " Ouster or Velodyne lidar packets."
     )
 
 
@@ -58,17 +83,26 @@ def open_dataset(
 ) -> Dataset:
     """Open ``path`` with the named dataloader, or with the one detected from the path.
 
-    ``options`` (``topic``, ``base_frame`` ...) go to the recording dataloaders; options left as
-    None are dropped, and one given to a format that has no use for it is an error.
+    ``options`` (``topic``, ``base_frame``, ``metadata``, ``keep_partial_frames`` ...) go to the
+    dataloaders that take them; options left as None are dropped, and one given to a format that
+    has no use for it is an error, except ``min_frame_rotation_share`` (the config's share of a
+    rotation a sensor frame must cover), which formats without frames ignore.
     ``require_poses=False`` reads the scans whatever poses the data has or lacks, every pose the
     identity where there is none: what odometry estimates the poses from.
     """
     cls = dataloader_class(dataloader) if dataloader else detect_dataloader(Path(path))
-    options = {k: v for k, v in options.items() if v is not None}
-    if options and cls.name not in RECORDING_DATALOADERS:
-        flags = ", ".join("--" + k.replace("_", "-") for k in options)
-        raise ConfigError(f"{path}: {flags} apply only to ROS bags and MCAP files, and this is a"
-                          f" {cls.name} dataset.")
+    accepted = accepted_options(cls)
+    options = {k: v for k, v in options.items() if v is not None
+               and (k in accepted or k not in CONFIG_OPTIONS)}
+    if unknown := [k for k in options if k not in accepted]:
+        takes = [_flag(k) for k in accepted if k not in CONFIG_OPTIONS]
+        raise ConfigError(f"{path}: a {cls.name} dataset has no use for "
+                          f"{', '.join(map(_flag, unknown))} (it takes "
+                          f"{', '.join(takes) if takes else 'no options'}).")
     if not require_poses:
         options["require_poses"] = False
     return cls(Path(path), sequence, **options)
+
+
+def _flag(option: str) -> str:
+    return "--" + option.replace("_", "-")

@@ -1,11 +1,13 @@
-"""Velodyne captures: a ``.pcap`` of VLP-16 / VLP-32C / HDL-32E / VLS-128 packets, decoded with
-``velodyne-decoder`` (the optional extra ``panomap[sensors]``).
+"""Velodyne captures: a ``.pcap`` of HDL-32E / VLP-16 / Puck / VLP-32C / VLS-128 packets,
+decoded with ``velodyne-decoder`` (the optional extra ``panomap[sensors]``).
 
-A ``.pcap`` with an Ouster JSON beside it is an Ouster capture (:mod:`panomap.io.ouster`); any
-other ``.pcap`` is taken for Velodyne, its model told from the product byte of the first data
-packet (HDL-64E packets carry none and are not supported here). Each full rotation is a scan
-(x, y, z in the sensor frame, intensity as remission). A capture holds no poses, so it is mapped
-with ``--odometry kiss-icp``. Frames are read in order, as for Ouster captures.
+A ``.pcap`` is a Velodyne capture when its own packets are 1206-byte Velodyne data packets
+(:mod:`panomap.io.sniff`); the model is told from the product byte of the first one (HDL-64E
+packets carry none and are not supported here). Each rotation is a scan (x, y, z in the sensor
+frame, intensity as remission); a rotation whose points cover less than the given share of the
+360 one-degree azimuth bins (a capture that starts or stops mid-turn) is partial and dropped
+unless kept. A capture holds no poses, so it is mapped with ``--odometry kiss-icp``. Frames are
+read in order, as for Ouster captures. :mod:`panomap.io.velodyne_bag` reads VelodyneScan bags.
 """
 
 from __future__ import annotations
@@ -22,10 +24,33 @@ from panomap.io import checks
 from panomap.io.atomic import atomic_write_bytes
 from panomap.io.base import CaptureReader, Scan
 from panomap.io.extras import require
+from panomap.io.sniff import VELODYNE_PACKET_BYTES, pcap_kinds
 
-PACKET_BYTES = 1206
-# Product id (the packet's last byte) -> velodyne_decoder model name.
-MODELS = {0x21: "HDL32E", 0x22: "VLP16", 0x28: "VLP32C", 0xA1: "VLS128"}
+PACKET_BYTES = VELODYNE_PACKET_BYTES
+# Product id (the packet's last byte) -> velodyne_decoder model name. The Puck LITE (0x23)
+# fires like a VLP-16.
+MODELS = {0x21: "HDL32E", 0x22: "VLP16", 0x23: "VLP16", 0x24: "PuckHiRes", 0x28: "VLP32C",
+          0xA1: "VLS128"}
+FIELDS = ("x", "y", "z", "intensity", "time", "column", "ring", "return_type")
+FRAME_OPTIONS = ("keep_partial_frames", "min_frame_rotation_share")
+
+
+def azimuth_share(points: np.ndarray) -> float:
+    """The share of the 360 one-degree azimuth bins that hold a point: how much of a rotation
+    the frame covers (a full turn has returns all round, if only from the ground)."""
+    if len(points) == 0:
+        return 0.0
+    deg = np.degrees(np.arctan2(points[:, 1], points[:, 0])) % 360.0
+    return float(np.unique(deg.astype(np.int64) % 360).size / 360.0)
+
+
+def model_of(packet: bytes, where: str) -> str:
+    """The velodyne-decoder model of a data packet, from its product id."""
+    product = packet[-1]
+    if product not in MODELS:
+        raise DataError(f"{where}: Velodyne product id 0x{product:02x} is not one of "
+                        f"{', '.join(f'0x{k:02x} {v}' for k, v in MODELS.items())}.")
+    return MODELS[product]
 
 
 def first_packets(path: Path, count: int = 1) -> list[bytes]:
@@ -51,16 +76,17 @@ class VelodyneCapture(CaptureReader):
     """``--dataloader velodyne``: the rotations of a Velodyne pcap, every pose the identity."""
 
     name: ClassVar[str] = "velodyne"
+    options: ClassVar[tuple[str, ...]] = FRAME_OPTIONS
+    fields = FIELDS
 
     @classmethod
     def detect(cls, path: Path) -> bool:
-        from panomap.io.ouster import metadata_path
-
         path = Path(path)
-        return path.is_file() and path.suffix == ".pcap" and metadata_path(path) is None
+        return path.is_file() and path.suffix == ".pcap" and "velodyne" in pcap_kinds(path)
 
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
-                 require_poses: bool = True) -> None:
+                 require_poses: bool = True, min_frame_rotation_share: float | None = None,
+                 keep_partial_frames: bool | None = None) -> None:
         require("velodyne_decoder", "sensors", "reading Velodyne captures")
         self._root = Path(root)
         if not self._root.is_file():
@@ -68,30 +94,33 @@ class VelodyneCapture(CaptureReader):
         packets = first_packets(self._root)
         if not packets:
             raise DataError(f"{self._root}: holds no {PACKET_BYTES}-byte Velodyne data packet.")
-        product = packets[0][-1]
-        if product not in MODELS:
-            raise DataError(f"{self._root}: Velodyne product id 0x{product:02x} is not one of "
-                            f"{', '.join(f'0x{k:02x} {v}' for k, v in MODELS.items())}.")
-        self.model = MODELS[product]
-        self._index_frames("a Velodyne", require_poses, f"{self.model} rotation")
+        self.model = model_of(packets[0], str(self._root))
+        self.sensor = f"Velodyne {self.model}"
+        self._index_frames("a Velodyne", require_poses, f"{self.model} rotation",
+                           min_frame_rotation_share, bool(keep_partial_frames))
 
-    def _frames(self) -> Iterator[tuple[float, np.ndarray]]:
+    def _frames(self) -> Iterator[tuple[float, np.ndarray, float]]:
         import velodyne_decoder as vd
 
         cfg = vd.Config(model=getattr(vd.Model, self.model))
         try:
             for stamp, points in vd.read_pcap(str(self._root), cfg):
-                yield float(getattr(stamp, "device", stamp)), points
+                yield float(getattr(stamp, "device", stamp)), points, azimuth_share(points)
         except (ValueError, RuntimeError, struct.error) as err:
             raise DataError(f"{self._root}: velodyne-decoder cannot read it ({err}).") from None
 
     def __getitem__(self, index: int) -> Scan:
         index = self._checked_index(index)
         cloud = self._frame(index, "rotation")
-        points = np.ascontiguousarray(cloud[:, :3], dtype=np.float32)
-        checks.check_points(f"{self._root} rotation {index}", points)
-        return Scan(index, points, cloud[:, 3].astype(np.float32), self._poses[index].copy(),
-                    path=self._root)
+        return cloud_scan(cloud, index, self._poses[index], self._root,
+                          f"{self._root} rotation {index}")
+
+
+def cloud_scan(cloud: np.ndarray, index: int, pose: np.ndarray, root: Path, where: str) -> Scan:
+    """A scan from velodyne-decoder's (N, 8) float array (x, y, z, intensity, ...)."""
+    points = np.ascontiguousarray(cloud[:, :3], dtype=np.float32)
+    checks.check_points(where, points)
+    return Scan(index, points, cloud[:, 3].astype(np.float32), pose.copy(), path=root)
 
 
 # VLP-16 laser order: elevation of each of the 16 channels of a firing, in degrees.
