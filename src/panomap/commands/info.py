@@ -1,4 +1,4 @@
-"""``panomap info PATH``: what a dataset holds (scans, labels, trajectory, classes)."""
+"""``panomap info PATH``: what a dataset holds (sensor, scans, fields, poses, labels, classes)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ from panomap.commands import options, recording
 
 
 def info(
-    path: Annotated[Path, typer.Argument(help="A SemanticKITTI root or a folder of scans.")],
+    path: Annotated[Path, typer.Argument(help="A dataset: a SemanticKITTI root, a folder of "
+                                         "scans or a recording (bag, MCAP, pcap, OSF).")],
     sequence: options.Sequence = "00",
     dataloader: options.Dataloader = None,
     max_scans: Annotated[
@@ -28,60 +29,78 @@ def info(
     base_frame: recording.BaseFrame = None,
     sensor_frame: recording.SensorFrame = None,
     odom_topic: recording.OdomTopic = None,
+    metadata: recording.Metadata = None,
+    keep_partial_frames: recording.KeepPartialFrames = False,
 ) -> None:
-    """Summarise a dataset: scans, points, labels, class histogram, trajectory and bounds.
+    """Summarise a dataset: sensor, scans, points per scan, fields, time span, poses, labels.
 
-    For a ROS bag or MCAP file, first its PointCloud2 topics and its pose sources.
+    It reads the data with or without poses, and says what is missing and how to map anyway.
+    For a ROS bag or MCAP file of point clouds, first its PointCloud2 topics and pose sources.
     """
     import numpy as np
     from tqdm import tqdm
 
-    from panomap.io import open_dataset
+    from panomap.config import DataConfig
+    from panomap.io.dataset_info import describe_dataset
     from panomap.io.labels import raw_name
     from panomap.io.poses import trajectory_length_m
 
-    ropts = recording.options(topic, base_frame, sensor_frame, odom_topic)
+    ropts = recording.options(topic, base_frame, sensor_frame, odom_topic, metadata,
+                              keep_partial_frames)
     if recording.is_recording(path, dataloader) and not recording.print_recording(path):
-        return  # no cloud topic or no poses: the tables above say what there is
-    ds = open_dataset(path, sequence=sequence, dataloader=dataloader, **ropts)
-    # Each scan read is validated (NaN, labels) and adds to the bounds. A long sequence is sampled
-    # evenly, so that `info` on a 4541-scan KITTI sequence does not read 9 GB.
-    n = len(ds) if max_scans is None else min(len(ds), max_scans)
-    indices = np.unique(np.linspace(0, n - 1, min(n, sample)).astype(int))
-    counts, lo, hi, first_labelled = [], np.full(3, np.inf), np.full(3, -np.inf), None
-    for i in tqdm(indices, desc="reading scans", unit="scan", leave=False):
-        scan = ds[i]
-        counts.append(len(scan))
-        world = scan.points_world()
-        lo, hi = np.minimum(lo, world.min(axis=0)), np.maximum(hi, world.max(axis=0))
-        if first_labelled is None and scan.has_labels:
-            first_labelled = scan
-    poses = ds.poses
+        return  # no cloud topic: the table above lists what there is and what panomap needs
+    share = DataConfig().min_frame_rotation_share
+    d = describe_dataset(
+        path, sequence, dataloader, max_scans, sample,
+        progress=lambda it: tqdm(it, desc="reading scans", unit="scan", leave=False),
+        min_frame_rotation_share=share, **ropts)
+    ds, counts = d.dataset, np.array(d.counts)
     table = Table(title=f"panomap info: {path}", show_header=False)
     table.add_column("what", style="bold")
     table.add_column("value")
-    table.add_row("format", type(ds).name)
+    table.add_row("format", d.format)
+    if d.sensor:
+        table.add_row("sensor", d.sensor)
     table.add_row("scans", str(len(ds)))
-    read = ("all scans" if len(indices) == len(ds) else
-            f"{len(indices)} evenly spaced scans of the first {n}")
-    table.add_row("scans read", read)
-    table.add_row("mean points per scan", f"{np.mean(counts):,.0f}")
+    if d.all_partial:
+        table.add_row("partial frames", f"all {len(ds)}: each covers less than {share:.0%} of a "
+                      "rotation, so `map` refuses them unless given --keep-partial-frames")
+    elif hasattr(ds, "dropped_frames"):
+        table.add_row("partial frames dropped", f"{d.dropped_frames} (each covering less than "
+                      f"{share:.0%} of a rotation; --keep-partial-frames keeps them)"
+                      if d.dropped_frames else "none")
+    n_read = len(d.indices)
+    table.add_row("scans read", "all scans" if n_read == len(ds) else
+                  f"{n_read} evenly spaced scans of the first {max_scans or len(ds)}")
+    table.add_row("points per scan", f"{counts.mean():,.0f} mean, {counts.min():,} min, "
+                  f"{counts.max():,} max")
+    table.add_row("fields", ", ".join(d.fields))
+    if d.time_span_s is not None:
+        t0, t1 = d.time_span_s
+        table.add_row("time span", f"{t1 - t0:.3f} s ({t0:.3f} .. {t1:.3f})")
     table.add_row("labelled scans", str(ds.num_labelled()))
-    table.add_row("trajectory length", f"{trajectory_length_m(poses):.3f} m")
-    table.add_row("trajectory bounds", _bounds(poses[:, :3, 3].min(0), poses[:, :3, 3].max(0)))
-    table.add_row("point bounds (world)", _bounds(lo, hi))
+    if d.poses is not None:
+        table.add_row("trajectory length", f"{trajectory_length_m(d.poses):.3f} m")
+        table.add_row("trajectory bounds", _bounds(d.poses[:, :3, 3].min(0),
+                                                   d.poses[:, :3, 3].max(0)))
+        table.add_row("point bounds (world)", _bounds(d.lo, d.hi))
+    else:
+        table.add_row("poses", f"none ({d.no_poses_because}): map it with `--odometry "
+                      "kiss-icp`")
+        table.add_row("point bounds (sensor)", _bounds(d.lo, d.hi))
     console = Console()
     console.print(table)
-    if first_labelled is None:
+    first = d.first_labelled
+    if first is None:
         console.print("no scan carries labels, so there is no class histogram.")
         return
-    ids, n = np.unique(first_labelled.semantic, return_counts=True)
-    hist = Table(title=f"classes in scan {first_labelled.index} ({first_labelled.path.name})")
+    ids, n = np.unique(first.semantic, return_counts=True)
+    hist = Table(title=f"classes in scan {first.index} ({first.path.name})")
     for col in ("raw id", "class", "points", "share"):
         hist.add_column(col, justify="left" if col == "class" else "right")
     for rid, cnt in zip(ids.tolist(), n.tolist(), strict=True):
         hist.add_row(str(rid), raw_name(rid), str(cnt), f"{100 * cnt / n.sum():.1f} %")
-    distinct = np.unique(first_labelled.instance)
+    distinct = np.unique(first.instance)
     hist.caption = f"{distinct.size} distinct instance ids ({int((distinct > 0).sum())} objects)"
     console.print(hist)
 

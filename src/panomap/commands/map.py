@@ -33,6 +33,8 @@ def map_command(
     base_frame: recording.BaseFrame = None,
     sensor_frame: recording.SensorFrame = None,
     odom_topic: recording.OdomTopic = None,
+    metadata: recording.Metadata = None,
+    keep_partial_frames: recording.KeepPartialFrames = False,
     odometry: Annotated[str | None, typer.Option(
         "--odometry", help="kiss-icp: estimate the poses from the scans (written to "
         "RUN/poses_kitti.txt and poses_tum.txt), for scans without poses.")] = None,
@@ -91,7 +93,8 @@ def map_command(
     run, summary = Run.map(
         data, out, options.resolve(config, sets, flags=flags) if given else None,
         sequence=sequence, dataloader=dataloader, resume=resume, overwrite=overwrite,
-        reader=recording.options(topic, base_frame, sensor_frame, odom_topic), force=force,
+        reader=recording.options(topic, base_frame, sensor_frame, odom_topic, metadata,
+                                 keep_partial_frames), force=force,
         max_scans=max_scans, odometry=odometry, device=device, workers=workers,
         ray_address=ray_address, storage=storage, progress=not quiet,
         callbacks=live_view if view else ())
@@ -124,6 +127,8 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         ("wall time (this session)", f"{s['wall_s']:.1f} s"),
         ("throughput", f"{s['points_per_s']:,.0f} points/s "
                        f"({s.get('surface_points_per_s', 0):,.0f} surface points/s)"),
+        *([("partial frames dropped", f"{s['partial_frames_dropped']} (--keep-partial-frames "
+             "keeps them)")] if "partial_frames_dropped" in s else []),
         ("points dropped outside bounds", f"{s['dropped_out_of_bounds']:,}"),
         ("dynamic / outlier points removed", f"{s['removed_dynamic']:,}"),
         ("replay memory", f"{s['replay_points']:,} points, {s['replay_bytes'] / 1e6:.1f} MB"),

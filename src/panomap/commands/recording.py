@@ -1,4 +1,5 @@
-"""The options of ROS bag and MCAP inputs, shared by ``info`` and ``map``, and the bag summary."""
+"""The options of recordings (ROS bags, MCAP files, sensor captures), shared by ``info`` and
+``map``, and the bag summary."""
 
 from __future__ import annotations
 
@@ -18,17 +19,31 @@ OdomTopic = Annotated[str | None, typer.Option(
     "--odom-topic", help="ROS bag/MCAP: take poses from this nav_msgs/Odometry or PoseStamped "
     "topic (plus /tf_static) instead of /tf.")]
 
+Metadata = Annotated[Path | None, typer.Option(
+    "--metadata", help="Ouster pcap: its sensor metadata JSON (default: CAPTURE.json, else the "
+    "one Ouster JSON beside it that fits its packets).")]
+KeepPartialFrames = Annotated[bool, typer.Option(
+    "--keep-partial-frames", help="Sensor recordings: keep frames that cover less than "
+    "data.min_frame_rotation_share of a rotation (dropped by default).")]
+
 
 def options(topic: str | None, base_frame: str | None, sensor_frame: str | None,
-            odom_topic: str | None) -> dict:
+            odom_topic: str | None, metadata: Path | None = None,
+            keep_partial_frames: bool = False) -> dict:
+    """The reader options as open_dataset takes them; None is an option not given."""
     return {"topic": topic, "base_frame": base_frame, "sensor_frame": sensor_frame,
-            "odom_topic": odom_topic}
+            "odom_topic": odom_topic, "metadata": None if metadata is None else str(metadata),
+            "keep_partial_frames": True if keep_partial_frames else None}
 
 
 def is_recording(path: Path, dataloader: str | None) -> bool:
+    """A bag read as point clouds (``rosbag``), named or detected from its message types."""
+    from panomap.io.registry import detect_dataloader
     from panomap.io.rosbag import is_bag
 
-    return dataloader == "rosbag" or (dataloader is None and is_bag(Path(path)))
+    if dataloader is not None:
+        return dataloader == "rosbag"
+    return is_bag(Path(path)) and detect_dataloader(Path(path)).name == "rosbag"
 
 
 def print_recording(path: Path) -> bool:
@@ -51,8 +66,13 @@ def print_recording(path: Path) -> bool:
     for c in info.clouds:
         clouds.add_row(c.topic, str(c.count), c.frame, ", ".join(c.fields))
     if not info.clouds:
-        clouds.caption = "none; topics: " + ", ".join(sorted(info.topics))
+        clouds.caption = ("none; its topics: " + (", ".join(
+            f"{t} ({m}, {n})" for t, (m, n) in sorted(info.topics.items())) or "none") + ". "
+            "panomap needs a sensor_msgs/PointCloud2 topic, ouster_ros lidar packets with their "
+            "metadata topic, or velodyne_msgs/VelodyneScan packets.")
     console.print(clouds)
+    if not info.clouds:
+        return False  # nothing to pose, so no pose table and no hint at odometry
     poses = Table(title="pose sources (use the frames with --base-frame / --sensor-frame, or a "
                         "topic with --odom-topic)")
     for col in ("source", "parent frame", "child frame", "samples"):

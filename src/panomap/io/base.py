@@ -110,6 +110,10 @@ class ScanReader:
         return self._root
 
 
+class NoCompleteFrames(DataError):
+    """A recording whose every frame is partial (``info`` describes it with them kept)."""
+
+
 class CaptureReader(ScanReader):
     """A sensor recording (pcap, OSF, packet bag) read front to back: no poses of its own (every
     pose the identity) and no labels. Scan ``i`` is found by streaming; going back restarts the
@@ -152,7 +156,8 @@ class CaptureReader(ScanReader):
         if len(self.times) == 0:
             what = (f" ({self.dropped_frames} partial, each covering less than {share:.0%} of a "
                     "rotation; --keep-partial-frames keeps them)" if self.dropped_frames else "")
-            raise DataError(f"{self._root}: holds no complete {empty}{what}.")
+            error = NoCompleteFrames if self.dropped_frames else DataError
+            raise error(f"{self._root}: holds no complete {empty}{what}.")
         self._poses = np.tile(np.eye(4), (len(self.times), 1, 1))
 
     def _frame(self, index: int, what: str) -> Any:

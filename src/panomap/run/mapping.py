@@ -115,11 +115,21 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         if odometry is not None:
             from panomap.run.odometry import odometry_dataset
 
+            # The config's share of a rotation a sensor frame must cover goes to the reader and
+            # into run.json, so that every later stage reads the same frames as the poses.
+            reader = reader | {"min_frame_rotation_share":
+                               run.config.data.min_frame_rotation_share}
+            run.record_data(data, sequence, dataloader, reader, odometry)
+
             dataset = odometry_dataset(run, data, odometry, sequence, dataloader, reader,
                                        progress=progress, reuse=resume)
         made = tuple(callbacks(run) if callable(callbacks) else callbacks)
         summary = run.train(dataset, device=device, resume=resume, force=force,
                             progress=progress, callbacks=made)
+        dropped = getattr(getattr(dataset, "scans", dataset), "dropped_frames", None)
+        if dropped is not None:  # a sensor recording: how many partial frames were left out
+            summary["partial_frames_dropped"] = int(dropped)
+            run.write_json(run.map_summary, summary)
         # A callback with a report of its own (the live view's) adds it to the summary.
         reports = {c.summary_name: c.summary() for c in made if hasattr(c, "summary_name")}
         if reports:
