@@ -37,7 +37,8 @@ def test_info_on_real_sequence(kitti_mini):
     counts = [124668, 124605, 124478, 124167, 123969, 123924]  # the data README's table
     assert _row(out, "format") == "semantic_kitti"
     assert _row(out, "scans") == "6"
-    assert _row(out, "mean points per scan") == f"{np.mean(counts):,.0f}"
+    assert _row(out, "points per scan") == (f"{np.mean(counts):,.0f} mean, {min(counts):,} "
+                                            f"min, {max(counts):,} max")
     assert _row(out, "labelled scans") == "3"
     length = float(_row(out, "trajectory length").split()[0])
     assert abs(length - 3.58) < 0.01  # x positions 0 .. 3.577 m, nearly straight

@@ -78,7 +78,8 @@ def test_dataloader_override(kitti_mini, tmp_path, real_scans):
     scans, poses = real_scans
     write_folder_scan(tmp_path, 0, scans[0].points, scans[0].remission, fmt="bin")
     write_folder_poses(tmp_path, poses[:1])
-    assert set(DATALOADERS) == {"semantic_kitti", "folder", "rosbag", "ouster", "velodyne"}
+    assert set(DATALOADERS) == {"semantic_kitti", "folder", "rosbag", "ouster", "velodyne",
+                                "ouster_osf", "ouster_bag", "velodyne_bag"}
     assert isinstance(open_dataset(tmp_path, dataloader="folder"), FolderDataset)
     with pytest.raises(DataError, match="has no sequences/ folder"):
         open_dataset(tmp_path, dataloader="semantic_kitti")

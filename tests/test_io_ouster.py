@@ -52,10 +52,19 @@ def test_capture_needs_odometry_and_metadata(capture, tmp_path):
     lone = tmp_path / "lone.pcap"
     lone.write_bytes(pcap.read_bytes())
     (tmp_path / "other.txt").write_text("")
-    with pytest.raises(DataError, match="has no JSON sensor metadata beside it"):
+    with pytest.raises(DataError, match="no JSON there is Ouster metadata for its packets "
+                       r"\(lone.json is not there\); name its sensor metadata with --metadata"):
         OusterCapture(lone, require_poses=False)
+    # Metadata under another name is found by its content: the one JSON that fits the packets.
+    (tmp_path / "sensor.json").write_text(pcap.with_suffix(".json").read_text())
+    assert len(OusterCapture(lone, require_poses=False)) == 3
+    (tmp_path / "copy.json").write_text(pcap.with_suffix(".json").read_text())
+    with pytest.raises(DataError, match=r"2 JSON files there fit its packets \(copy.json, "
+                       r"sensor.json\); name its sensor metadata with --metadata FILE"):
+        OusterCapture(lone, require_poses=False)
+    assert len(open_dataset(lone, require_poses=False, metadata=tmp_path / "copy.json")) == 3
     broken = tmp_path / "broken.pcap"
     broken.write_bytes(pcap.read_bytes())
     (tmp_path / "broken.json").write_text("{}")
-    with pytest.raises(DataError, match="ouster-sdk cannot read it with broken.json"):
+    with pytest.raises(DataError, match="broken.json: is not Ouster sensor metadata"):
         OusterCapture(broken, require_poses=False)

@@ -31,6 +31,13 @@ def test_vlp16_rotations_read_back(tmp_path):
     assert len(scans[0]) > 0  # going back starts a new pass
 
 
+def test_an_ouster_json_beside_a_velodyne_pcap_is_no_evidence(tmp_path):
+    """The format is told from the pcap's packets, whatever JSON sits in its folder."""
+    pcap = write_vlp16_capture(tmp_path / "drive.pcap", np.full(16, 5.0), rotations=2)
+    (tmp_path / "sensor.json").write_text('{"beam_altitude_angles": [], "lidar_mode": "x"}')
+    assert type(open_dataset(pcap, require_poses=False)).name == "velodyne"
+
+
 def test_not_a_pcap(tmp_path):
     bad = tmp_path / "bad.pcap"
     bad.write_bytes(b"not a capture at all")

@@ -19,7 +19,7 @@ from typing import ClassVar, Protocol
 import numpy as np
 
 from panomap.errors import DataError
-from panomap.io.base import Scan, ScanReader
+from panomap.io.base import NoPoses, Scan, ScanReader
 from panomap.io.pointcloud2 import decode_cloud, field_names, has_labels
 from panomap.io.tf_tree import TfTree
 
@@ -146,7 +146,7 @@ class BagDataset(ScanReader):
             self.tree.edges[self.sensor_frame] = self.tree.edges.pop("odom_child")
             self.tree.edges[self.sensor_frame].child = self.sensor_frame
         if not self.tree.edges:
-            raise DataError(f"{self._root}: has no /tf transforms and no --odom-topic was given, "
+            raise NoPoses(f"{self._root}: has no /tf transforms and no --odom-topic was given, "
                             "so its scans have no poses (or map with --odometry kiss-icp).")
         if self.sensor_frame not in self.tree.frames():  # else its own root: identity poses
             raise DataError(f"{self._root} {self.topic}: there is no transform to the sensor "

@@ -110,6 +110,11 @@ class ScanReader:
         return self._root
 
 
+class NoPoses(DataError):
+    """The data has no poses at all (not bad ones): ``info`` describes it anyway and points at
+    ``--odometry kiss-icp``."""
+
+
 class NoCompleteFrames(DataError):
     """A recording whose every frame is partial (``info`` describes it with them kept)."""
 
@@ -137,7 +142,7 @@ class CaptureReader(ScanReader):
                       min_share: float | None = None, keep_partial: bool = False) -> None:
         """Refuse to be mapped without poses, then read every frame's time and coverage once."""
         if require_poses:
-            raise DataError(f"{self._root}: {sensor} recording holds no poses; map it with "
+            raise NoPoses(f"{self._root}: {sensor} holds no poses; map it with "
                             "--odometry kiss-icp.")
         # The share is the config's data.min_frame_rotation_share, passed in by whoever opens
         # the recording (io cannot import the config); None filters nothing.

@@ -13,8 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from panomap.errors import DataError
-from panomap.io.base import CaptureReader, Dataset, NoCompleteFrames, Scan
+from panomap.io.base import CaptureReader, Dataset, NoCompleteFrames, NoPoses, Scan
 from panomap.io.registry import open_dataset
 
 PANOMAP_FIELDS = ("x", "y", "z", "remission")
@@ -95,10 +94,11 @@ def describe_dataset(path: Path | str, sequence: str = "00", dataloader: str | N
 
 def own_poses(path, ds: Dataset, sequence: str, dataloader: str | None,
               options: dict) -> tuple[np.ndarray | None, str]:
-    """The data's own poses, or None and the one sentence saying why there are none."""
+    """The data's own poses, or None and the sentence saying why there are none. Poses that
+    are there but wrong (a pose file of the wrong length, a stamp outside /tf) are an error."""
     if isinstance(ds, CaptureReader):
         return None, "a sensor recording holds none"
     try:
         return open_dataset(path, sequence=sequence, dataloader=dataloader, **options).poses, ""
-    except DataError as err:
+    except NoPoses as err:
         return None, str(err).rstrip(".")

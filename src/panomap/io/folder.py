@@ -21,7 +21,7 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.io import checks, declared_size
 from panomap.io.atomic import atomic_write
-from panomap.io.base import Scan, ScanFiles
+from panomap.io.base import NoPoses, Scan, ScanFiles
 from panomap.io.poses import (
     detect_pose_format,
     identity_poses,
@@ -168,7 +168,7 @@ class FolderDataset(ScanFiles):
         for name in POSE_FILES:
             if (self._root / name).is_file():
                 return self._root / name
-        raise DataError(f"{self._root}: has no poses file (looked for {', '.join(POSE_FILES)}).")
+        raise NoPoses(f"{self._root}: has no poses file (looked for {', '.join(POSE_FILES)}).")
 
     def __getitem__(self, index: int) -> Scan:
         index = self._checked_index(index)

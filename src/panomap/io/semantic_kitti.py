@@ -16,7 +16,7 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.io import checks
 from panomap.io.atomic import atomic_write_text
-from panomap.io.base import Scan, ScanFiles
+from panomap.io.base import NoPoses, Scan, ScanFiles
 from panomap.io.poses import (
     camera_from_lidar_poses,
     identity_poses,
@@ -104,7 +104,7 @@ class SemanticKittiSequence(ScanFiles):
         and those rotations' quaternions, which ``panomap convert`` writes to /tf."""
         path = self.seq_dir / "poses.txt"
         if not path.is_file():
-            raise DataError(f"{path}: the poses file is missing.")
+            raise NoPoses(f"{path}: the poses file is missing.")
         cam = read_kitti_poses(path)
         if len(cam) != len(self.scan_paths):
             raise DataError(

@@ -96,7 +96,7 @@ class VelodyneCapture(CaptureReader):
             raise DataError(f"{self._root}: holds no {PACKET_BYTES}-byte Velodyne data packet.")
         self.model = model_of(packets[0], str(self._root))
         self.sensor = f"Velodyne {self.model}"
-        self._index_frames("a Velodyne", require_poses, f"{self.model} rotation",
+        self._index_frames("a Velodyne capture", require_poses, f"{self.model} rotation",
                            min_frame_rotation_share, bool(keep_partial_frames))
 
     def _frames(self) -> Iterator[tuple[float, np.ndarray, float]]:

@@ -1,0 +1,177 @@
+"""Other people's recordings (``../shared/data/foreign_samples``, see its README): each is
+detected from its own content, `info` gives the sensor, frame count and points per frame that
+ouster-sdk or velodyne-decoder count themselves, and a short `map --odometry kiss-icp` + `mesh`
+gives a non-empty mesh (or a one-sentence refusal naming what is missing)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import cli
+
+from panomap.cli import main
+from panomap.io import open_dataset
+
+SAMPLES = Path(__file__).resolve().parents[2] / "shared/data/foreign_samples"
+pytestmark = pytest.mark.skipif(not SAMPLES.is_dir(), reason="no foreign_samples here")
+
+OS1 = "ouster_os1_128/OS-1-128_v2.3.0_1024x10_lb_n3.pcap"
+OS1_META = "ouster_os1_128/OS-1-128_v2.3.0_1024x10.json"
+OS0 = "ouster_os0_32/OS-0-32-U1_v2.2.0_1024x10.pcap"
+SHORT = "ouster_os1_128_short/OS-1-128_767798045_1024x10_20230712_120049.pcap"
+OSF = "ouster_osf/OS-1-128_v2.3.0_1024x10_lb_n3.osf"
+OUSTER_BAG = "ouster_packet_bag/512x10_raw.bag"
+VELODYNE_BAG = "velodyne_vlp16_packet_bag2/1673400471837873222"
+SHARE = 0.8  # the config's default data.min_frame_rotation_share
+TINY = ["--set", "train.iterations_per_keyframe=1", "--set", "train.final_iterations=2", "-q"]
+
+
+def sdk_frames(path: Path, meta: Path | None = None) -> list[tuple[int, bool]]:
+    """(returns with range > 0, complete()) of every frame, as ouster-sdk reads them."""
+    import ouster.sdk.core as core
+    from ouster.sdk import open_source
+
+    source = open_source(str(path), meta=[str(meta)]) if meta else open_source(str(path))
+    out = []
+    for item in source:
+        frame = item if isinstance(item, core.LidarFrame) else item[0]
+        if frame is not None:
+            out.append((int((frame.field(core.ChanField.RANGE) > 0).sum()), frame.complete()))
+    return out
+
+
+def decoder_counts(bag: Path) -> list[int]:
+    """Points per VelodyneScan message, decoded by velodyne-decoder's own ScanDecoder."""
+    import velodyne_decoder as vd
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from panomap.io.velodyne_bag import MSG_DEFS, _Stamp
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in MSG_DEFS.items():
+        store.register(get_types_from_msg(text, name))
+    decoder = vd.ScanDecoder(vd.Config(model=vd.Model.VLP16))
+    counts = []
+    with AnyReader([bag], default_typestore=store) as reader:
+        for conn, _, raw in reader.messages(reader.connections):
+            msg = reader.deserialize(raw, conn.msgtype)
+            for p in msg.packets:
+                p.stamp = _Stamp(p.stamp.sec + p.stamp.nanosec * 1e-9)
+            counts.append(len(decoder.decode_message(msg)[1]))
+    return counts
+
+
+def _info(capsys, *args) -> str:
+    cli("info", *args)
+    return capsys.readouterr().out
+
+
+def _row(out: str, name: str) -> str:
+    """A row's value in `info`'s table, its wrapped lines joined."""
+    lines = out.splitlines()
+    for i, line in enumerate(lines):
+        m = re.match(rf"\s*│ {re.escape(name)}\s+│ (.*?)\s*│", line)
+        if m:
+            value = [m.group(1)]
+            for cont in lines[i + 1:]:
+                c = re.match(r"\s*│\s+│ (.*?)\s*│", cont)
+                if not c:
+                    break
+                value.append(c.group(1))
+            return " ".join(value)
+    raise AssertionError(f"no row '{name}' in:\n{out}")
+
+
+@pytest.mark.parametrize(("sample", "meta", "loader", "sensor"), [
+    (OS1, OS1_META, "ouster", "Ouster OS-1-128 (128 beams x 1024 columns"),
+    (OS0, None, "ouster", "Ouster OS-0-32-U1 (32 beams x 1024 columns"),
+    (OSF, None, "ouster_osf", "Ouster OS-1-128 (128 beams x 1024 columns"),
+    (OUSTER_BAG, None, "ouster_bag", "Ouster OS-0-128 (128 beams x 512 columns"),
+])
+def test_ouster_info_counts_what_ouster_sdk_counts(capsys, sample, meta, loader, sensor):
+    want = [n for n, complete in sdk_frames(SAMPLES / sample, meta and SAMPLES / meta)
+            if complete]
+    out = _info(capsys, SAMPLES / sample)  # no --metadata: found by its packets' size
+    assert _row(out, "format") == loader
+    assert _row(out, "sensor").startswith(sensor)
+    assert _row(out, "scans") == str(len(want))
+    assert _row(out, "points per scan") == (f"{np.mean(want):,.0f} mean, {min(want):,} min, "
+                                            f"{max(want):,} max")
+    assert _row(out, "partial frames dropped") == "none"
+    assert _row(out, "poses") == ("none (a sensor recording holds none): map it with "
+                                  "`--odometry kiss-icp`")
+    assert "RANGE" in _row(out, "fields")
+
+
+def test_velodyne_bag_info_counts_what_velodyne_decoder_counts(capsys):
+    want = decoder_counts(SAMPLES / VELODYNE_BAG)
+    out = _info(capsys, SAMPLES / VELODYNE_BAG)
+    assert _row(out, "format") == "velodyne_bag"
+    assert _row(out, "sensor") == "Velodyne VLP16 (topic /velodyne_packets)"
+    assert _row(out, "scans") == str(len(want)) == "4"
+    assert _row(out, "points per scan") == (f"{np.mean(want):,.0f} mean, {min(want):,} min, "
+                                            f"{max(want):,} max")
+    assert float(_row(out, "time span").split()[0]) == pytest.approx(0.3, abs=0.01)
+
+
+def test_an_eighth_of_a_rotation_is_partial(capsys):
+    """ouster-sdk flags the 8-packet frame incomplete: `info` describes it and says `map`
+    refuses it; --keep-partial-frames reads it, with ouster-sdk's own point count."""
+    (count, complete), = sdk_frames(SAMPLES / SHORT, (SAMPLES / SHORT).with_suffix(".json"))
+    assert not complete
+    out = _info(capsys, SAMPLES / SHORT)
+    assert _row(out, "points per scan").startswith(f"{count:,} mean")
+    assert "refuses them unless given --keep-partial-frames" in _row(out, "partial frames")
+    with pytest.raises(Exception, match=f"1 partial, each covering less than {SHARE:.0%}"):
+        open_dataset(SAMPLES / SHORT, require_poses=False, min_frame_rotation_share=SHARE)
+    kept = open_dataset(SAMPLES / SHORT, require_poses=False, min_frame_rotation_share=SHARE,
+                        keep_partial_frames=True)
+    assert len(kept) == 1 and len(kept[0]) == count
+
+
+def test_map_refuses_the_partial_frame_in_one_sentence(tmp_path, capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["map", str(SAMPLES / SHORT), "--odometry", "kiss-icp", "--out",
+              str(tmp_path / "run"), *TINY])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "holds no complete lidar frame" in err
+
+
+def test_the_wrong_metadata_is_one_sentence(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["info", str(SAMPLES / OS1), "--metadata", str(SAMPLES / SHORT.replace(".pcap",
+                                                                                   ".json"))])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert "describes 16640-byte lidar packets and the capture has none" in err
+
+
+def _mesh_vertices(run: Path) -> int:
+    header = (run / "mesh/scene.ply").read_bytes()[:2000].decode("latin-1")
+    return int(re.search(r"element vertex (\d+)", header).group(1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sample", [OS1, OS0, OSF, OUSTER_BAG, VELODYNE_BAG])
+def test_map_and_mesh(tmp_path, sample):
+    run = tmp_path / "run"
+    cli("map", SAMPLES / sample, "--odometry", "kiss-icp", "--out", run, *TINY)
+    cli("mesh", run, "-q")
+    assert _mesh_vertices(run) > 1000
+
+
+@pytest.mark.slow
+def test_ouster_poses_match_ouster_sdks_kiss_icp(tmp_path):
+    """The capture's KISS-ICP trajectory against the one ouster-sdk made (the sample's
+    _poses_kitti.txt): within 5 cm at every frame."""
+    run = tmp_path / "run"
+    cli("map", SAMPLES / OS1, "--odometry", "kiss-icp", "--out", run, *TINY)
+    ours = np.loadtxt(run / "poses_kitti.txt").reshape(-1, 3, 4)
+    theirs = np.loadtxt(SAMPLES / OS1.replace(".pcap", "_poses_kitti.txt")).reshape(-1, 3, 4)
+    assert ours.shape == theirs.shape == (3, 3, 4)
+    assert np.abs(ours[:, :, 3] - theirs[:, :, 3]).max() < 0.05
