@@ -29,7 +29,7 @@ def _has(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=1)
 def ouster_lidar_packet_sizes() -> frozenset[int]:
     """Every lidar packet size an Ouster sensor sends (each UDP profile at 16-128 beams), as
     ouster-sdk's PacketFormat computes it; empty without ouster-sdk."""
@@ -126,8 +126,22 @@ def _kind(msgtype: str) -> str:
 
 def bag_types(path: Path) -> dict[str, str]:
     """Topic -> message type (ROS 1 spelling) of a ROS 1/ROS 2 bag or MCAP file, from its index;
-    empty if it cannot be opened."""
+    empty if it cannot be opened. Cached per file version: detection asks once per reader."""
     path = Path(path)
+    try:
+        stat = (path / "metadata.yaml" if path.is_dir() else path).stat()
+    except OSError:
+        return {}
+    return dict(_bag_types(str(path), stat.st_mtime_ns, stat.st_size))
+
+
+@lru_cache(maxsize=16)
+def _bag_types(name: str, mtime_ns: int, size: int) -> tuple[tuple[str, str], ...]:
+    path = Path(name)
+    return tuple(sorted(_read_bag_types(path).items()))
+
+
+def _read_bag_types(path: Path) -> dict[str, str]:
     try:
         if path.is_file() and path.suffix == ".mcap":
             if not _has("mcap"):
@@ -143,8 +157,10 @@ def bag_types(path: Path) -> dict[str, str]:
         if not _has("rosbags"):
             return {}
         from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
 
-        with AnyReader([path]) as reader:
+        # Only the connections are read; the typestore spares the warning on old ROS 2 bags.
+        with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
             return {c.topic: _kind(c.msgtype) for c in reader.connections}
     except Exception:  # rosbags/mcap raise their own errors for a damaged bag; the reader says
         return {}

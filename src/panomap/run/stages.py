@@ -210,8 +210,8 @@ class Run(RunFolder):
         if not self.mesh_path.is_file():
             raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
                             "first.")
-        return render_ply(self.mesh_path, out or self.render_path("scene"),
-                          title or f"semantic mesh: {self.root}")
+        return render_ply(self.mesh_path, out or self.render_path("scene"), title,
+                          name=str(self.root))
 
     def use_threads(self, cfg: Config | None = None) -> int:
         """Apply the run's ``train.num_threads`` (``auto``: from the load average) to this

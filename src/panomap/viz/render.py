@@ -138,16 +138,28 @@ def class_legend(train_ids: np.ndarray) -> Legend:
     return [(TRAIN_NAMES[t], train_colors(np.array([t]))[0]) for t in present]
 
 
-def render_ply(ply_path: Path, out_png: Path, title: str = "", max_faces: int = 60_000) -> Path:
-    """Render a scene mesh (:func:`panomap.mesh.ply.write_semantic_ply`) with its class legend."""
+def mesh_title(semantic: np.ndarray, name: str) -> str:
+    """ "semantic mesh: NAME", or "geometry mesh: NAME" when no vertex has a class (a map made
+    from unlabelled scans, coloured by height or normal)."""
+    return f"{'semantic' if np.any(semantic) else 'geometry'} mesh: {name}"
+
+
+def render_ply(ply_path: Path, out_png: Path, title: str = "", max_faces: int = 60_000,
+               name: str = "") -> Path:
+    """Render a scene mesh (:func:`panomap.mesh.ply.write_semantic_ply`) with its class legend.
+    Without a ``title``, one naming ``name``: "semantic mesh", or "geometry mesh" for a mesh
+    whose map had no labels (every vertex class 0; it is coloured by height or normal)."""
     from panomap.errors import DataError
     from panomap.mesh.ply import read_semantic_ply
 
     m = read_semantic_ply(ply_path)
     if len(m["faces"]) == 0:  # matplotlib would fail on the empty view limits
         raise DataError(f"{ply_path}: holds no triangles to render.")
+    labelled = bool(np.any(m["semantic"]))
+    if not title and name:
+        title = mesh_title(m["semantic"], name)
     return render_views(m["vertices"], m["faces"], m["colors"], out_png, title,
-                        class_legend(m["semantic"]), max_faces)
+                        class_legend(m["semantic"]) if labelled else None, max_faces)
 
 
 def render_panoptic(ply_path: Path, out_png: Path, title: str = "",
