@@ -156,11 +156,17 @@ def _mesh_vertices(run: Path) -> int:
     return int(re.search(r"element vertex (\d+)", header).group(1))
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("sample", [OS1, OS0, OSF, OUSTER_BAG, VELODYNE_BAG])
-def test_map_and_mesh(tmp_path, sample):
+# The VLP-16 sample is one small room of 15k points: three training steps leave its SDF without
+# a zero crossing, ten give a mesh.
+VELODYNE_STEPS = ["--set", "train.iterations_per_keyframe=5", "--set", "train.final_iterations=5"]
+
+
+@pytest.mark.parametrize(("sample", "steps"), [
+    pytest.param(OS1, [], marks=pytest.mark.slow), pytest.param(OSF, [], marks=pytest.mark.slow),
+    (OS0, []), (OUSTER_BAG, []), (VELODYNE_BAG, VELODYNE_STEPS)])
+def test_map_and_mesh(tmp_path, sample, steps):
     run = tmp_path / "run"
-    cli("map", SAMPLES / sample, "--odometry", "kiss-icp", "--out", run, *TINY)
+    cli("map", SAMPLES / sample, "--odometry", "kiss-icp", "--out", run, *TINY, *steps)
     cli("mesh", run, "-q")
     assert _mesh_vertices(run) > 1000
 

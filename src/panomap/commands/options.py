@@ -25,8 +25,8 @@ Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")]
 Data = Annotated[Path, typer.Argument(
     help="A dataset: a SemanticKITTI root, a folder of scans or a recording.")]
 Dataloader = Annotated[str | None, typer.Option(
-    "--dataloader", "-d", help="Force a format: semantic_kitti, folder, rosbag, ouster or "
-    "velodyne (default: told from the path).")]
+    "--dataloader", "-d", help="Force a format: semantic_kitti, folder, rosbag, ouster, "
+    "ouster_osf, ouster_bag, velodyne or velodyne_bag (default: told from the data's content).")]
 Sequence = Annotated[str, typer.Option("--sequence", "-s", help="The SemanticKITTI sequence.")]
 GroundTruth = Annotated[Path | None, typer.Option(
     "--gt", help="Ground truth (default DATA/ground_truth).")]
