@@ -140,6 +140,7 @@ def test_map_refuses_the_partial_frame_in_one_sentence(tmp_path, capsys):
     assert done.value.code == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "holds no complete lidar frame" in err
+    assert not (tmp_path / "run").exists()  # a refused map leaves no config.yaml behind
 
 
 def test_the_wrong_metadata_is_one_sentence(capsys):
@@ -149,6 +150,23 @@ def test_the_wrong_metadata_is_one_sentence(capsys):
     assert done.value.code == 2
     err = capsys.readouterr().err
     assert "describes 16640-byte lidar packets and the capture has none" in err
+
+
+def test_a_packet_bag_read_as_clouds_lists_what_is_there(capsys):
+    """Forced to the PointCloud2 reader, the ouster_ros bag has nothing to map: `info` lists its
+    topics and what panomap needs, and does not suggest KISS-ICP (there is nothing to pose)."""
+    out = _info(capsys, SAMPLES / OUSTER_BAG, "--dataloader", "rosbag")
+    assert "/os_node0/lidar_packets" in out and "ouster_ros/msg/PacketMsg" in out
+    assert "panomap needs a sensor_msgs/PointCloud2 topic" in out
+    assert "kiss-icp" not in out
+
+
+def test_metadata_given_as_the_data_points_at_the_capture(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["info", str(SAMPLES / OS1_META)])
+    assert done.value.code == 2
+    assert "is Ouster sensor metadata, not a recording; give the capture (.pcap) and name this " \
+        "file with --metadata." in capsys.readouterr().err
 
 
 def _mesh_vertices(run: Path) -> int:

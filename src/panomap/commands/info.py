@@ -48,7 +48,7 @@ def info(
     ropts = recording.options(topic, base_frame, sensor_frame, odom_topic, metadata,
                               keep_partial_frames)
     if recording.is_recording(path, dataloader) and not recording.print_recording(path):
-        return  # no cloud topic: the table above lists what there is and what panomap needs
+        return  # no cloud topic: the tables above list what there is and what panomap needs
     share = DataConfig().min_frame_rotation_share
     d = describe_dataset(
         path, sequence, dataloader, max_scans, sample,

@@ -47,7 +47,8 @@ def is_recording(path: Path, dataloader: str | None) -> bool:
 
 
 def print_recording(path: Path) -> bool:
-    """Print the cloud topics and pose sources of a recording; True when it has both."""
+    """Print the cloud topics and pose sources of a recording; True when it has clouds (with
+    or without poses: ``info`` describes them either way)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -65,14 +66,18 @@ def print_recording(path: Path) -> bool:
         clouds.add_column(col, justify="right" if col == "messages" else "left")
     for c in info.clouds:
         clouds.add_row(c.topic, str(c.count), c.frame, ", ".join(c.fields))
-    if not info.clouds:
-        clouds.caption = ("none; its topics: " + (", ".join(
-            f"{t} ({m}, {n})" for t, (m, n) in sorted(info.topics.items())) or "none") + ". "
-            "panomap needs a sensor_msgs/PointCloud2 topic, ouster_ros lidar packets with their "
-            "metadata topic, or velodyne_msgs/VelodyneScan packets.")
+    if not info.clouds:  # what there is, what would do, and no hint at odometry: nothing to pose
+        held = Table(title=f"no PointCloud2 topic in {path}; its topics are")
+        for col in ("topic", "type", "messages"):
+            held.add_column(col, justify="right" if col == "messages" else "left")
+        for t, (m, n) in sorted(info.topics.items()):
+            held.add_row(t, m, str(n))
+        console.print(held)
+        console.print("panomap needs a sensor_msgs/PointCloud2 topic (--dataloader rosbag), "
+                      "ouster_ros lidar packets with their metadata topic (ouster_bag) or "
+                      "velodyne_msgs/VelodyneScan packets (velodyne_bag).", highlight=False)
+        return False
     console.print(clouds)
-    if not info.clouds:
-        return False  # nothing to pose, so no pose table and no hint at odometry
     poses = Table(title="pose sources (use the frames with --base-frame / --sensor-frame, or a "
                         "topic with --odom-topic)")
     for col in ("source", "parent frame", "child frame", "samples"):
@@ -82,4 +87,4 @@ def print_recording(path: Path) -> bool:
     if not info.poses:
         poses.caption = "none: map it with --odometry kiss-icp"
     console.print(poses)
-    return bool(info.clouds) and bool(info.poses)
+    return True

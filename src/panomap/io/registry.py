@@ -21,6 +21,7 @@ from panomap.io.ouster_bag import OusterBag
 from panomap.io.ouster_osf import OusterOsf
 from panomap.io.rosbag import RosbagDataset
 from panomap.io.semantic_kitti import SemanticKittiSequence
+from panomap.io.sniff import is_ouster_json
 from panomap.io.velodyne import VelodyneCapture
 from panomap.io.velodyne_bag import VelodyneBag
 
@@ -70,6 +71,9 @@ def detect_dataloader(path: Path) -> type:
                           f"choose one with --dataloader {found[0].name}.")
     if found:
         return found[0]
+    if path.suffix == ".json" and is_ouster_json(path):
+        raise DataError(f"{path}: is Ouster sensor metadata, not a recording; give the capture "
+                        "(.pcap) and name this file with --metadata.")
     raise DataError(
         f"{path}: is neither a SemanticKITTI dataset (sequences/ or velodyne/), a folder of"
         " .ply/.pcd/.bin scans, a ROS bag or MCAP file, an Ouster OSF file, nor a .pcap of"
