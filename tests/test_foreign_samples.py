@@ -5,6 +5,7 @@ gives a non-empty mesh (or a one-sentence refusal naming what is missing)."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -118,6 +119,45 @@ def test_velodyne_bag_info_counts_what_velodyne_decoder_counts(capsys):
     assert float(_row(out, "time span").split()[0]) == pytest.approx(0.3, abs=0.01)
 
 
+def test_a_ros1_velodyne_bag_reads_the_same_rotations(tmp_path):
+    """The ROS 2 sample's packets rewritten, unchanged, as a ROS 1 bag (which carries the ROS 1
+    message definitions): the same rotations with the same points."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from panomap.io.velodyne_bag import MSG_DEFS
+
+    src = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in MSG_DEFS.items():
+        src.register(get_types_from_msg(text, name))
+    dst = get_typestore(Stores.ROS1_NOETIC)
+    dst.register(get_types_from_msg("Header header\nVelodynePacket[] packets",
+                                    "velodyne_msgs/msg/VelodyneScan"))
+    dst.register(get_types_from_msg("time stamp\nuint8[1206] data",
+                                    "velodyne_msgs/msg/VelodynePacket"))
+    scan, packet = (dst.types[f"velodyne_msgs/msg/Velodyne{t}"] for t in ("Scan", "Packet"))
+    header, stamp = dst.types["std_msgs/msg/Header"], dst.types["builtin_interfaces/msg/Time"]
+    bag = tmp_path / "velodyne.bag"
+    with AnyReader([SAMPLES / VELODYNE_BAG], default_typestore=src) as r, Writer(bag) as w:
+        conn = w.add_connection("/velodyne_packets", "velodyne_msgs/msg/VelodyneScan",
+                                typestore=dst)
+        for c, t, raw in r.messages(r.connections):
+            m = r.deserialize(raw, c.msgtype)
+            msg = scan(header=header(seq=0, stamp=stamp(sec=m.header.stamp.sec,
+                                                        nanosec=m.header.stamp.nanosec),
+                                     frame_id="velodyne"),
+                       packets=[packet(stamp=stamp(sec=p.stamp.sec, nanosec=p.stamp.nanosec),
+                                       data=p.data) for p in m.packets])
+            w.write(conn, t, dst.serialize_ros1(msg, "velodyne_msgs/msg/VelodyneScan"))
+    ros1 = open_dataset(bag, require_poses=False, min_frame_rotation_share=SHARE)
+    ros2 = open_dataset(SAMPLES / VELODYNE_BAG, require_poses=False,
+                        min_frame_rotation_share=SHARE)
+    assert type(ros1).name == "velodyne_bag" and len(ros1) == len(ros2) == 4
+    for i in range(4):
+        np.testing.assert_array_equal(ros1[i].points, ros2[i].points)
+
+
 def test_an_eighth_of_a_rotation_is_partial(capsys):
     """ouster-sdk flags the 8-packet frame incomplete: `info` describes it and says `map`
     refuses it; --keep-partial-frames reads it, with ouster-sdk's own point count."""
@@ -187,6 +227,8 @@ def test_map_and_mesh(tmp_path, sample, steps):
     cli("map", SAMPLES / sample, "--odometry", "kiss-icp", "--out", run, *TINY, *steps)
     cli("mesh", run, "-q")
     assert _mesh_vertices(run) > 1000
+    summary = json.loads((run / "map_summary.json").read_text())
+    assert summary["partial_frames_dropped"] == 0
 
 
 @pytest.mark.slow

@@ -8,7 +8,12 @@ import pytest
 
 from panomap.errors import DataError
 from panomap.io import open_dataset
-from panomap.io.velodyne import VLP16_ELEVATION_DEG, VelodyneCapture, write_vlp16_capture
+from panomap.io.velodyne import (
+    VLP16_ELEVATION_DEG,
+    VelodyneCapture,
+    azimuth_share,
+    write_vlp16_capture,
+)
 
 
 def test_vlp16_rotations_read_back(tmp_path):
@@ -29,6 +34,19 @@ def test_vlp16_rotations_read_back(tmp_path):
     assert set(np.round(elev).astype(int)) == set(VLP16_ELEVATION_DEG)
     assert len(s) > 16 * 800 and np.all(s.remission == 100)
     assert len(scans[0]) > 0  # going back starts a new pass
+
+
+def test_a_capture_stopping_mid_turn_drops_its_last_rotation(tmp_path):
+    """Two and a half rotations: the half is partial by azimuth coverage, dropped and counted
+    at the default share, kept with keep_partial_frames."""
+    pcap = write_vlp16_capture(tmp_path / "half.pcap", np.full(16, 5.0), rotations=2.5)
+    scans = open_dataset(pcap, require_poses=False, min_frame_rotation_share=0.8)
+    assert len(scans) == 2 and scans.dropped_frames == 1
+    kept = open_dataset(pcap, require_poses=False, min_frame_rotation_share=0.8,
+                        keep_partial_frames=True)
+    assert len(kept) == 3 and kept.dropped_frames == 0
+    assert 0.4 < azimuth_share(kept[2].points) < 0.6
+    assert [len(scans[i]) for i in range(2)] == [len(kept[i]) for i in range(2)]
 
 
 def test_an_ouster_json_beside_a_velodyne_pcap_is_no_evidence(tmp_path):

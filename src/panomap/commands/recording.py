@@ -32,7 +32,9 @@ def options(topic: str | None, base_frame: str | None, sensor_frame: str | None,
             keep_partial_frames: bool = False) -> dict:
     """The reader options as open_dataset takes them; None is an option not given."""
     return {"topic": topic, "base_frame": base_frame, "sensor_frame": sensor_frame,
-            "odom_topic": odom_topic, "metadata": None if metadata is None else str(metadata),
+            # Resolved: run.json keeps it for later stages, which may run from elsewhere.
+            "odom_topic": odom_topic,
+            "metadata": None if metadata is None else str(Path(metadata).resolve()),
             "keep_partial_frames": True if keep_partial_frames else None}
 
 

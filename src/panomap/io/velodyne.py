@@ -127,7 +127,7 @@ def cloud_scan(cloud: np.ndarray, index: int, pose: np.ndarray, root: Path, wher
 VLP16_ELEVATION_DEG = (-15, 1, -13, 3, -11, 5, -9, 7, -7, 9, -5, 11, -3, 13, -1, 15)
 
 
-def write_vlp16_capture(path: Path, distances_m: np.ndarray, rotations: int = 3,
+def write_vlp16_capture(path: Path, distances_m: np.ndarray, rotations: float = 3,
                         start_s: float = 1000.0, intensity: int = 100) -> Path:
     """A VLP-16 pcap at 10 Hz: every firing of laser ``k`` returns ``distances_m[k]``.
 
@@ -145,7 +145,8 @@ def write_vlp16_capture(path: Path, distances_m: np.ndarray, rotations: int = 3,
     t, azimuth = start_s, 0
     with io.BytesIO() as f:  # a few hundred kB; written in one atomic step below
         writer = dpkt.pcap.Writer(f)
-        for _ in range(rotations * 75):  # 75 packets x 12 blocks x 0.4 deg = one rotation
+        # 75 packets x 12 blocks x 0.4 deg = one rotation; a fraction ends mid-turn.
+        for _ in range(int(round(rotations * 75))):
             blocks = b"".join(b"\xff\xee" + struct.pack("<H", (azimuth + 40 * b) % 36000)
                               + returns for b in range(12))
             data = blocks + struct.pack("<I", int(t * 1e6) % 3_600_000_000) + bytes([0x37, 0x22])
