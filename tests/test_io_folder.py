@@ -132,3 +132,20 @@ def test_without_poses_the_one_dispatcher_reads_the_scans_for_odometry(tmp_path,
     assert isinstance(kitti, SemanticKittiSequence) and len(kitti) == len(bins) >= 2
     assert np.array_equal(kitti[0].pose, np.eye(4))
     assert kitti.num_labelled() == len(list((seq / "labels").glob("*.label")))
+
+
+def test_info_describes_a_folder_without_poses(tmp_path, capsys, monkeypatch):
+    """Two .pcd scans and no poses file (issue #28's gicp/): `info` reads them and says how to
+    map them, where it used to refuse."""
+    from helpers import cli
+
+    rng = np.random.default_rng(0)
+    for i in range(2):
+        write_folder_scan(tmp_path, i, rng.normal(size=(300 + i, 3)).astype(np.float32),
+                          np.ones(300 + i, np.float32), fmt="pcd")
+    monkeypatch.setenv("COLUMNS", "250")  # one table row a line
+    cli("info", tmp_path)
+    out = " ".join(capsys.readouterr().out.split())
+    assert "│ scans │ 2 │" in out and "300 min, 301 max" in out
+    assert "none (has no poses file (looked for poses.txt" in out
+    assert "map it with `--odometry kiss-icp`" in out

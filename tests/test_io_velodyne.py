@@ -61,3 +61,40 @@ def test_not_a_pcap(tmp_path):
     bad.write_bytes(b"not a capture at all")
     with pytest.raises(DataError, match="is not a readable pcap file"):
         VelodyneCapture(bad, require_poses=False)
+
+
+def test_an_unknown_product_id_is_one_sentence(tmp_path):
+    """A product byte velodyne-decoder has no model for, constant (so no HDL-64E status
+    stream): refused, naming the ids it knows."""
+    import dpkt
+
+    pcap = write_vlp16_capture(tmp_path / "drive.pcap", np.full(16, 5.0), rotations=1)
+    odd = tmp_path / "odd.pcap"
+    with open(pcap, "rb") as f, open(odd, "wb") as g:
+        writer = dpkt.pcap.Writer(g)
+        for ts, buf in dpkt.pcap.Reader(f):
+            writer.writepkt(buf[:-1] + b"\x99", ts=ts)  # the UDP payload ends the frame
+    with pytest.raises(DataError, match=r"product id 0x99 is not one of 0x21 HDL32E, .*and the "
+                       "packets are no HDL-64E's"):
+        VelodyneCapture(odd, require_poses=False)
+
+
+def test_vli16_packets_are_refused_by_name(tmp_path):
+    """1212-byte packets are told apart from the 1206-byte ones velodyne-decoder reads."""
+    import socket
+
+    import dpkt
+
+    path = tmp_path / "vli16.pcap"
+    with open(path, "wb") as f:
+        writer = dpkt.pcap.Writer(f)
+        for i in range(10):
+            udp = dpkt.udp.UDP(sport=2368, dport=2368, data=bytes(1212))
+            udp.ulen = len(udp)
+            ip = dpkt.ip.IP(src=socket.inet_aton("192.168.1.201"),
+                            dst=socket.inet_aton("192.168.1.100"), p=dpkt.ip.IP_PROTO_UDP, data=udp)
+            ip.len = len(ip)
+            eth = dpkt.ethernet.Ethernet(type=dpkt.ethernet.ETH_TYPE_IP, data=ip)
+            writer.writepkt(bytes(eth), ts=1.0 + i * 1e-3)
+    with pytest.raises(DataError, match="holds 1212-byte Velodyne packets \\(a VLI-16's\\)"):
+        open_dataset(path, require_poses=False)

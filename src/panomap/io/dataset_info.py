@@ -100,5 +100,6 @@ def own_poses(path, ds: Dataset, sequence: str, dataloader: str | None,
         return None, "a sensor recording holds none"
     try:
         return open_dataset(path, sequence=sequence, dataloader=dataloader, **options).poses, ""
-    except NoPoses as err:
-        return None, str(err).rstrip(".")
+    except NoPoses as err:  # the sentence without its leading "PATH: ", which info names
+        why = str(err).rstrip(".")
+        return None, why.split(": ", 1)[1] if why.startswith(f"{path}: ") else why

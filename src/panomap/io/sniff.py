@@ -16,6 +16,9 @@ from pathlib import Path
 # Velodyne data packets: 1206 bytes (HDL-32E, VLP-16, VLP-32C, VLS-128; velodyne-decoder's
 # PACKET_SIZE). Position packets (512 bytes) carry no points.
 VELODYNE_PACKET_BYTES = 1206
+# The VLI-16's 1212-byte packets: recognised, so that the Velodyne reader refuses them by name
+# (velodyne-decoder 3.1 has no decoder for them).
+VLI16_PACKET_BYTES = 1212
 PROBE_PACKETS = 200
 OSF_MAGIC = b"OSF"  # bytes 8..11 of an OSF file (a FlatBuffers file identifier)
 OUSTER_PACKET_TYPES = ("ouster_ros/PacketMsg", "ouster_sensor_msgs/PacketMsg")
@@ -95,7 +98,7 @@ def pcap_kinds(path: Path) -> set[str]:
     """Which sensors' lidar packets a pcap holds: "ouster", "velodyne" (both, or neither)."""
     sizes = pcap_payload_sizes(path)
     kinds = set()
-    if sizes.get(VELODYNE_PACKET_BYTES):
+    if sizes.get(VELODYNE_PACKET_BYTES) or sizes.get(VLI16_PACKET_BYTES):
         kinds.add("velodyne")
     if set(sizes) & ouster_lidar_packet_sizes():
         kinds.add("ouster")

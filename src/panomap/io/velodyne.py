@@ -1,9 +1,10 @@
-"""Velodyne captures: a ``.pcap`` of HDL-32E / VLP-16 / Puck / VLP-32C / VLS-128 packets,
-decoded with ``velodyne-decoder`` (the optional extra ``panomap[sensors]``).
+"""Velodyne captures: a ``.pcap`` of HDL-32E / VLP-16 / Puck / VLP-32C / VLS-128 / HDL-64E
+packets, decoded with ``velodyne-decoder`` (the optional extra ``panomap[sensors]``).
 
 A ``.pcap`` is a Velodyne capture when its own packets are 1206-byte Velodyne data packets
 (:mod:`panomap.io.sniff`); the model is told from the product byte of the first one (HDL-64E
-packets carry none and are not supported here). Each rotation is a scan (x, y, z in the sensor
+packets carry none: velodyne-decoder reads their model and calibration from the status bytes).
+Each rotation is a scan (x, y, z in the sensor
 frame, intensity as remission); a rotation whose points cover less than the given share of the
 360 one-degree azimuth bins (a capture that starts or stops mid-turn) is partial and dropped
 unless kept. A capture holds no poses, so it is mapped with ``--odometry kiss-icp``. Frames are
@@ -24,7 +25,12 @@ from panomap.io import checks
 from panomap.io.atomic import atomic_write_bytes
 from panomap.io.base import CaptureReader, Scan
 from panomap.io.extras import require
-from panomap.io.sniff import VELODYNE_PACKET_BYTES, pcap_kinds
+from panomap.io.sniff import (
+    VELODYNE_PACKET_BYTES,
+    VLI16_PACKET_BYTES,
+    pcap_kinds,
+    pcap_payload_sizes,
+)
 
 PACKET_BYTES = VELODYNE_PACKET_BYTES
 # Product id (the packet's last byte) -> velodyne_decoder model name. The Puck LITE (0x23)
@@ -51,6 +57,24 @@ def model_of(packet: bytes, where: str) -> str:
         raise DataError(f"{where}: Velodyne product id 0x{product:02x} is not one of "
                         f"{', '.join(f'0x{k:02x} {v}' for k, v in MODELS.items())}.")
     return MODELS[product]
+
+
+def hdl64e_model(pcap: Path) -> tuple[str, object]:
+    """(model name, calibration) of an HDL-64E S2/S3 capture, read by velodyne-decoder from the
+    status bytes the packets carry instead of a product id; one sentence if it is none."""
+    import velodyne_decoder as vd
+
+    try:
+        model, calibration = vd.hdl64e.detect_hdl64e(str(pcap))
+    except (ValueError, KeyError, IndexError) as err:
+        raise DataError(f"{pcap}: looks like an HDL-64E capture, but velodyne-decoder cannot "
+                        f"read its calibration from the status bytes ({err}).") from None
+    if model is None:
+        first = first_packets(pcap)[0][-1]
+        raise DataError(f"{pcap}: Velodyne product id 0x{first:02x} is not one of "
+                        f"{', '.join(f'0x{k:02x} {v}' for k, v in MODELS.items())}, and the "
+                        "packets are no HDL-64E's.")
+    return model.name, calibration
 
 
 def first_packets(path: Path, count: int = 1) -> list[bytes]:
@@ -92,9 +116,17 @@ class VelodyneCapture(CaptureReader):
         if not self._root.is_file():
             raise DataError(f"{self._root}: no such Velodyne capture (.pcap) file.")
         packets = first_packets(self._root)
+        if not packets and pcap_payload_sizes(self._root).get(VLI16_PACKET_BYTES):
+            raise DataError(f"{self._root}: holds {VLI16_PACKET_BYTES}-byte Velodyne packets (a "
+                            "VLI-16's), which velodyne-decoder cannot decode; it reads the "
+                            f"{PACKET_BYTES}-byte data packets of the other models.")
         if not packets:
             raise DataError(f"{self._root}: holds no {PACKET_BYTES}-byte Velodyne data packet.")
-        self.model = model_of(packets[0], str(self._root))
+        self.calibration = None
+        if packets[0][-1] in MODELS:
+            self.model = model_of(packets[0], str(self._root))
+        else:  # no product byte: an HDL-64E, whose calibration is in its status bytes
+            self.model, self.calibration = hdl64e_model(self._root)
         self.sensor = f"Velodyne {self.model}"
         self._index_frames("a Velodyne capture", require_poses, f"{self.model} rotation",
                            min_frame_rotation_share, bool(keep_partial_frames))
@@ -103,6 +135,8 @@ class VelodyneCapture(CaptureReader):
         import velodyne_decoder as vd
 
         cfg = vd.Config(model=getattr(vd.Model, self.model))
+        if self.calibration is not None:
+            cfg.calibration = self.calibration
         try:
             for stamp, points in vd.read_pcap(str(self._root), cfg):
                 yield float(getattr(stamp, "device", stamp)), points, azimuth_share(points)
