@@ -119,9 +119,9 @@ def test_velodyne_bag_info_counts_what_velodyne_decoder_counts(capsys):
     assert float(_row(out, "time span").split()[0]) == pytest.approx(0.3, abs=0.01)
 
 
-def test_a_ros1_velodyne_bag_reads_the_same_rotations(tmp_path):
+def ros1_velodyne_bag(bag: Path, cloud_topic: str | None = None) -> Path:
     """The ROS 2 sample's packets rewritten, unchanged, as a ROS 1 bag (which carries the ROS 1
-    message definitions): the same rotations with the same points."""
+    message definitions); ``cloud_topic`` adds an (empty) PointCloud2 topic beside them."""
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -138,24 +138,45 @@ def test_a_ros1_velodyne_bag_reads_the_same_rotations(tmp_path):
                                     "velodyne_msgs/msg/VelodynePacket"))
     scan, packet = (dst.types[f"velodyne_msgs/msg/Velodyne{t}"] for t in ("Scan", "Packet"))
     header, stamp = dst.types["std_msgs/msg/Header"], dst.types["builtin_interfaces/msg/Time"]
-    bag = tmp_path / "velodyne.bag"
     with AnyReader([SAMPLES / VELODYNE_BAG], default_typestore=src) as r, Writer(bag) as w:
         conn = w.add_connection("/velodyne_packets", "velodyne_msgs/msg/VelodyneScan",
                                 typestore=dst)
+        if cloud_topic:
+            cloud = w.add_connection(cloud_topic, "sensor_msgs/msg/PointCloud2", typestore=dst)
         for c, t, raw in r.messages(r.connections):
             m = r.deserialize(raw, c.msgtype)
-            msg = scan(header=header(seq=0, stamp=stamp(sec=m.header.stamp.sec,
-                                                        nanosec=m.header.stamp.nanosec),
-                                     frame_id="velodyne"),
-                       packets=[packet(stamp=stamp(sec=p.stamp.sec, nanosec=p.stamp.nanosec),
-                                       data=p.data) for p in m.packets])
+            head = header(seq=0, stamp=stamp(sec=m.header.stamp.sec,
+                                             nanosec=m.header.stamp.nanosec), frame_id="velodyne")
+            msg = scan(header=head, packets=[
+                packet(stamp=stamp(sec=p.stamp.sec, nanosec=p.stamp.nanosec), data=p.data)
+                for p in m.packets])
             w.write(conn, t, dst.serialize_ros1(msg, "velodyne_msgs/msg/VelodyneScan"))
-    ros1 = open_dataset(bag, require_poses=False, min_frame_rotation_share=SHARE)
+            if cloud_topic:
+                pc2 = dst.types["sensor_msgs/msg/PointCloud2"](
+                    header=head, height=1, width=0, fields=[], is_bigendian=False,
+                    point_step=0, row_step=0, data=np.zeros(0, np.uint8), is_dense=True)
+                w.write(cloud, t, dst.serialize_ros1(pc2, "sensor_msgs/msg/PointCloud2"))
+    return bag
+
+
+def test_a_ros1_velodyne_bag_reads_the_same_rotations(tmp_path):
+    ros1 = open_dataset(ros1_velodyne_bag(tmp_path / "velodyne.bag"), require_poses=False,
+                        min_frame_rotation_share=SHARE)
     ros2 = open_dataset(SAMPLES / VELODYNE_BAG, require_poses=False,
                         min_frame_rotation_share=SHARE)
     assert type(ros1).name == "velodyne_bag" and len(ros1) == len(ros2) == 4
     for i in range(4):
         np.testing.assert_array_equal(ros1[i].points, ros2[i].points)
+
+
+def test_a_bag_two_readers_could_read_asks_for_one(tmp_path, capsys):
+    bag = ros1_velodyne_bag(tmp_path / "both.bag", cloud_topic="/points")
+    with pytest.raises(SystemExit) as done:
+        main(["info", str(bag)])
+    assert done.value.code == 2
+    assert "could be read by rosbag or by velodyne_bag; choose one with --dataloader" in \
+        capsys.readouterr().err
+    assert len(open_dataset(bag, dataloader="velodyne_bag", require_poses=False)) == 4
 
 
 def test_an_eighth_of_a_rotation_is_partial(capsys):
