@@ -35,21 +35,12 @@ from panomap.io.atomic import atomic_write_text
 from panomap.io.swap import remove_leftovers
 
 RESULTS = Path("results")
-# The keyword options a run.json may pass to a dataloader (panomap.commands.recording's).
-# The reader options run.json may hold, with their JSON types (a recording's topic and frames,
-# an Ouster capture's metadata file, and how partial sensor frames are treated).
-_READER_OPTIONS = {"topic": (str,), "base_frame": (str,), "sensor_frame": (str,),
-                   "odom_topic": (str,), "metadata": (str,), "keep_partial_frames": (bool,),
-                   "min_frame_rotation_share": (float, int)}
+# The keyword options a run.json may pass to a dataloader (panomap.commands.recording's), typed.
+_READER_OPTIONS = {**dict.fromkeys(("topic", "base_frame", "sensor_frame", "odom_topic",
+                                    "metadata"), (str,)),
+                   "keep_partial_frames": (bool,), "min_frame_rotation_share": (float, int)}
 # Where a map's poses came from: the data's own, or an odometry method (panomap.run.odometry).
 _POSE_SOURCES = ("data", "kiss-icp")
-
-
-def _option_typed(value: Any, types: tuple[type, ...]) -> bool:
-    """None, or one of ``types``; JSON's true is no number (bool is an int in Python)."""
-    if value is None:
-        return True
-    return isinstance(value, types) and (isinstance(value, bool) == (bool in types))
 
 
 class RunFolder:
@@ -260,12 +251,12 @@ class RunFolder:
             isinstance(info.get(k), (str, type(None))) for k in ("data", "sequence", "dataloader"))
         options = info.get("options", {}) if ok else {}
         ok = ok and isinstance(options, dict) and all(
-            k in _READER_OPTIONS and _option_typed(v, _READER_OPTIONS[k])
+            # Exact types: JSON's true is no number, though a Python bool is an int.
+            k in _READER_OPTIONS and (v is None or type(v) in _READER_OPTIONS[k])
             for k, v in options.items())
         if not ok:
             raise DataError(f"{self.run_json}: is not a panomap run.json (an object with the "
-                            "data path, sequence, dataloader and reader options of their "
-                            "types).")
+                            "data path, sequence, dataloader and typed reader options).")
         if info.get("poses") not in (None, *_POSE_SOURCES):
             raise DataError(f"{self.run_json}: says the map used poses from "
                             f"{info.get('poses')!r}; panomap knows {', '.join(_POSE_SOURCES)}.")
