@@ -194,7 +194,7 @@ def test_an_eighth_of_a_rotation_is_partial(capsys):
     assert len(kept) == 1 and len(kept[0]) == count
 
 
-def test_map_refuses_the_partial_frame_in_one_sentence(tmp_path, capsys):
+def test_map_refuses_the_partial_frame_unless_kept(tmp_path, capsys):
     with pytest.raises(SystemExit) as done:
         main(["map", str(SAMPLES / SHORT), "--odometry", "kiss-icp", "--out",
               str(tmp_path / "run"), *TINY])
@@ -202,6 +202,13 @@ def test_map_refuses_the_partial_frame_in_one_sentence(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "Traceback" not in err and "holds no complete lidar frame" in err
     assert not (tmp_path / "run").exists()  # a refused map leaves no config.yaml behind
+    # Kept on request, the eighth of a rotation maps, and the run reads it again for the mesh.
+    run = tmp_path / "kept"
+    cli("map", SAMPLES / SHORT, "--odometry", "kiss-icp", "--keep-partial-frames", "--out", run,
+        *TINY, *VELODYNE_STEPS)
+    assert json.loads((run / "run.json").read_text())["options"]["keep_partial_frames"] is True
+    cli("mesh", run, "-q")
+    assert _mesh_vertices(run) > 100
 
 
 def test_the_wrong_metadata_is_one_sentence(capsys):

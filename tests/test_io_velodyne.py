@@ -49,6 +49,17 @@ def test_a_capture_stopping_mid_turn_drops_its_last_rotation(tmp_path):
     assert [len(scans[i]) for i in range(2)] == [len(kept[i]) for i in range(2)]
 
 
+def test_info_counts_the_dropped_rotation(tmp_path, capsys, monkeypatch):
+    from helpers import cli
+
+    pcap = write_vlp16_capture(tmp_path / "half.pcap", np.full(16, 5.0), rotations=2.5)
+    monkeypatch.setenv("COLUMNS", "250")  # one table row a line
+    cli("info", pcap)
+    out = " ".join(capsys.readouterr().out.split())
+    assert "│ sensor │ Velodyne VLP16 │" in out and "│ scans │ 2 │" in out
+    assert "│ partial frames dropped │ 1 (each covering less than 80% of a rotation" in out
+
+
 def test_an_ouster_json_beside_a_velodyne_pcap_is_no_evidence(tmp_path):
     """The format is told from the pcap's packets, whatever JSON sits in its folder."""
     pcap = write_vlp16_capture(tmp_path / "drive.pcap", np.full(16, 5.0), rotations=2)
