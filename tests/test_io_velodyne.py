@@ -109,3 +109,18 @@ def test_vli16_packets_are_refused_by_name(tmp_path):
             writer.writepkt(bytes(eth), ts=1.0 + i * 1e-3)
     with pytest.raises(DataError, match="holds 1212-byte Velodyne packets \\(a VLI-16's\\)"):
         open_dataset(path, require_poses=False)
+
+
+def test_a_pcapng_capture_reads_as_its_pcap(tmp_path):
+    """Wireshark writes pcapng: the same packets read as the same rotations."""
+    import dpkt
+
+    pcap = write_vlp16_capture(tmp_path / "drive.pcap", np.full(16, 5.0), rotations=2)
+    ng = tmp_path / "drive.pcapng"
+    with open(pcap, "rb") as f, open(ng, "wb") as g:
+        writer = dpkt.pcapng.Writer(g)
+        for ts, buf in dpkt.pcap.Reader(f):
+            writer.writepkt(buf, ts=ts)
+    a, b = (open_dataset(p, require_poses=False) for p in (pcap, ng))
+    assert type(b).name == "velodyne" and len(a) == len(b) >= 2
+    np.testing.assert_array_equal(a[1].points, b[1].points)

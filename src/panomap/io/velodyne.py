@@ -1,7 +1,8 @@
 """Velodyne captures: a ``.pcap`` of HDL-32E / VLP-16 / Puck / VLP-32C / VLS-128 / HDL-64E
 packets, decoded with ``velodyne-decoder`` (the optional extra ``panomap[sensors]``).
 
-A ``.pcap`` is a Velodyne capture when its own packets are 1206-byte Velodyne data packets
+A ``.pcap`` (or ``.pcapng``, read with dpkt) is a Velodyne capture when its own packets are
+1206-byte Velodyne data packets
 (:mod:`panomap.io.sniff`); the model is told from the product byte of the first one (HDL-64E
 packets carry none: velodyne-decoder reads their model and calibration from the status bytes).
 Each rotation is a scan (x, y, z in the sensor
@@ -37,6 +38,7 @@ PACKET_BYTES = VELODYNE_PACKET_BYTES
 # fires like a VLP-16.
 MODELS = {0x21: "HDL32E", 0x22: "VLP16", 0x23: "VLP16", 0x24: "PuckHiRes", 0x28: "VLP32C",
           0xA1: "VLS128"}
+PCAP_SUFFIXES = (".pcap", ".pcapng")
 FIELDS = ("x", "y", "z", "intensity", "time", "column", "ring", "return_type")
 FRAME_OPTIONS = ("keep_partial_frames", "min_frame_rotation_share")
 
@@ -77,22 +79,32 @@ def hdl64e_model(pcap: Path) -> tuple[str, object]:
     return model.name, calibration
 
 
-def first_packets(path: Path, count: int = 1) -> list[bytes]:
+def udp_payloads(path: Path) -> Iterator[tuple[float, bytes]]:
+    """(capture time in s, innermost payload) of every packet of a pcap or pcapng file, read
+    with dpkt's UniversalReader (velodyne-decoder's own ``read_pcap`` takes pcap only)."""
     import dpkt
 
-    out = []
     with open(path, "rb") as f:
         try:
-            for _, buf in dpkt.pcap.Reader(f):
-                data = dpkt.ethernet.Ethernet(buf)
+            for ts, buf in dpkt.pcap.UniversalReader(f):
+                try:
+                    data = dpkt.ethernet.Ethernet(buf)
+                except dpkt.dpkt.UnpackError:
+                    continue  # not an Ethernet frame: no lidar packet in it
                 while hasattr(data, "data"):
                     data = data.data
-                if len(data) == PACKET_BYTES:
-                    out.append(bytes(data))
-                    if len(out) == count:
-                        break
+                yield float(ts), bytes(data)
         except (ValueError, dpkt.dpkt.NeedData, dpkt.dpkt.UnpackError) as err:
             raise DataError(f"{path}: is not a readable pcap file ({err}).") from None
+
+
+def first_packets(path: Path, count: int = 1) -> list[bytes]:
+    out = []
+    for _, data in udp_payloads(path):
+        if len(data) == PACKET_BYTES:
+            out.append(data)
+            if len(out) == count:
+                break
     return out
 
 
@@ -106,7 +118,7 @@ class VelodyneCapture(CaptureReader):
     @classmethod
     def detect(cls, path: Path) -> bool:
         path = Path(path)
-        return path.is_file() and path.suffix == ".pcap" and "velodyne" in pcap_kinds(path)
+        return path.is_file() and path.suffix in PCAP_SUFFIXES and "velodyne" in pcap_kinds(path)
 
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  require_poses: bool = True, min_frame_rotation_share: float | None = None,
@@ -137,11 +149,23 @@ class VelodyneCapture(CaptureReader):
         cfg = vd.Config(model=getattr(vd.Model, self.model))
         if self.calibration is not None:
             cfg.calibration = self.calibration
+        decoder = vd.StreamDecoder(cfg)  # as vd.read_pcap does, fed from pcap or pcapng
         try:
-            for stamp, points in vd.read_pcap(str(self._root), cfg):
-                yield float(getattr(stamp, "device", stamp)), points, azimuth_share(points)
+            for host_s, data in udp_payloads(self._root):
+                if len(data) != PACKET_BYTES:
+                    continue
+                result = decoder.decode(host_s, data)
+                if result is not None:
+                    yield self._rotation(*result)
+            result = decoder.finish()
+            if result is not None:
+                yield self._rotation(*result)
         except (ValueError, RuntimeError, struct.error) as err:
             raise DataError(f"{self._root}: velodyne-decoder cannot read it ({err}).") from None
+
+    @staticmethod
+    def _rotation(stamp, points: np.ndarray) -> tuple[float, np.ndarray, float]:
+        return float(getattr(stamp, "device", stamp)), points, azimuth_share(points)
 
     def __getitem__(self, index: int) -> Scan:
         index = self._checked_index(index)
