@@ -41,11 +41,10 @@ def options(topic: str | None, base_frame: str | None, sensor_frame: str | None,
 def is_recording(path: Path, dataloader: str | None) -> bool:
     """A bag read as point clouds (``rosbag``), named or detected from its message types."""
     from panomap.io.registry import detect_dataloader
-    from panomap.io.rosbag import is_bag
 
     if dataloader is not None:
         return dataloader == "rosbag"
-    return is_bag(Path(path)) and detect_dataloader(Path(path)).name == "rosbag"
+    return detect_dataloader(Path(path)).name == "rosbag"
 
 
 def print_recording(path: Path) -> bool:

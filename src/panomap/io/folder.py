@@ -37,6 +37,12 @@ POSE_FILES = ("poses.txt", "poses.tum", "poses_tum.txt", "poses_kitti.txt")
 _REMISSION_NAMES = ("intensity", "remission", "reflectance")
 
 
+def holds_scans(path: Path) -> bool:
+    """A folder with scan files in it (or in its scans/)."""
+    path = Path(path)
+    return path.is_dir() and any(p.suffix in SCAN_SUFFIXES for p in _scan_dir(path).iterdir())
+
+
 def _scan_dir(root: Path) -> Path:
     if not any(p.suffix in SCAN_SUFFIXES for p in root.iterdir()) and (root / "scans").is_dir():
         return root / "scans"
@@ -112,11 +118,6 @@ class FolderDataset(ScanFiles):
     """A folder of scans and a KITTI or TUM poses file, read lazily."""
 
     name: ClassVar[str] = "folder"
-
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        path = Path(path)
-        return path.is_dir() and any(p.suffix in SCAN_SUFFIXES for p in _scan_dir(path).iterdir())
 
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  require_poses: bool = True) -> None:

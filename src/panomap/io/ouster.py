@@ -28,7 +28,7 @@ from panomap.io import checks
 from panomap.io.atomic import atomic_write, atomic_write_text
 from panomap.io.base import CaptureReader, Scan
 from panomap.io.extras import require
-from panomap.io.sniff import is_ouster_json, pcap_kinds, pcap_payload_sizes
+from panomap.io.sniff import is_ouster_json, pcap_payload_sizes
 
 FRAME_OPTIONS = ("keep_partial_frames", "min_frame_rotation_share")
 
@@ -136,21 +136,12 @@ def find_metadata(pcap: Path) -> Path:
     raise DataError(f"{pcap}: {which}; name its sensor metadata with --metadata FILE.")
 
 
-def is_ouster_pcap(path: Path) -> bool:
-    path = Path(path)
-    return path.is_file() and path.suffix == ".pcap" and "ouster" in pcap_kinds(path)
-
-
 class OusterCapture(OusterRecording):
     """``--dataloader ouster``: the frames of an Ouster pcap, every pose the identity."""
 
     name: ClassVar[str] = "ouster"
     options: ClassVar[tuple[str, ...]] = ("metadata", *FRAME_OPTIONS)
     what: ClassVar[str] = "Ouster capture"
-
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return is_ouster_pcap(path)
 
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  metadata: Path | str | None = None, require_poses: bool = True,

@@ -22,10 +22,6 @@ class OusterBag(OusterRecording):
     name: ClassVar[str] = "ouster_bag"
     what: ClassVar[str] = "ouster_ros packet bag"
 
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return any(t in OUSTER_PACKET_TYPES for t in bag_types(Path(path)).values())
-
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  require_poses: bool = True, min_frame_rotation_share: float | None = None,
                  keep_partial_frames: bool | None = None) -> None:

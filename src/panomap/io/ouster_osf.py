@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import ClassVar
 
 from panomap.io.ouster import OusterRecording
-from panomap.io.sniff import is_osf
 
 
 class OusterOsf(OusterRecording):
@@ -15,10 +14,6 @@ class OusterOsf(OusterRecording):
 
     name: ClassVar[str] = "ouster_osf"
     what: ClassVar[str] = "Ouster OSF file"
-
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return is_osf(Path(path))
 
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  require_poses: bool = True, min_frame_rotation_share: float | None = None,

@@ -1,11 +1,11 @@
 """Which dataloader reads a path: detected from the path's own content, or named with
-``--dataloader NAME``.
+``--dataloader NAME``. Format detection lives here and nowhere else.
 
 Adding a format means one module with a class following :class:`panomap.io.base.Dataset`, with a
-``name``, a ``detect(path) -> bool`` classmethod, an ``__init__(root, sequence, **options)`` and
-the ``options`` it takes, plus one line in :data:`DATALOADERS`. ``detect`` looks only at the
-path itself (a pcap's packets, a bag's message types: :mod:`panomap.io.sniff`), never at files
-beside it. When two dataloaders recognise a path, detection names both and asks for one.
+``name``, an ``__init__(root, sequence, **options)`` and the ``options`` it takes, plus one line
+in :data:`DATALOADERS` and one in :data:`RECOGNISES`. A recogniser looks only at the path itself
+(a pcap's packet sizes, a bag's message types, a file's magic: :mod:`panomap.io.sniff`), never at
+files beside it. When two dataloaders recognise a path, detection names both and asks for one.
 """
 
 from __future__ import annotations
@@ -15,14 +15,22 @@ from pathlib import Path
 
 from panomap.errors import ConfigError, DataError
 from panomap.io.base import Dataset
-from panomap.io.folder import FolderDataset
+from panomap.io.folder import FolderDataset, holds_scans
 from panomap.io.ouster import OusterCapture
 from panomap.io.ouster_bag import OusterBag
 from panomap.io.ouster_osf import OusterOsf
-from panomap.io.rosbag import RosbagDataset
-from panomap.io.semantic_kitti import SemanticKittiSequence
-from panomap.io.sniff import is_ouster_json
-from panomap.io.velodyne import VelodyneCapture
+from panomap.io.rosbag import RosbagDataset, is_bag
+from panomap.io.semantic_kitti import SemanticKittiSequence, looks_like_semantic_kitti
+from panomap.io.sniff import (
+    CLOUD_TYPE,
+    OUSTER_PACKET_TYPES,
+    VELODYNE_SCAN_TYPE,
+    bag_types,
+    is_osf,
+    is_ouster_json,
+    pcap_kinds,
+)
+from panomap.io.velodyne import PCAP_SUFFIXES, VelodyneCapture
 from panomap.io.velodyne_bag import VelodyneBag
 
 DATALOADERS: dict[str, type] = {
@@ -34,6 +42,37 @@ DATALOADERS: dict[str, type] = {
     VelodyneCapture.name: VelodyneCapture,
     SemanticKittiSequence.name: SemanticKittiSequence,
     FolderDataset.name: FolderDataset,
+}
+
+
+def _bag_types(path: Path) -> set[str]:
+    return set(bag_types(path).values()) if is_bag(path) else set()
+
+
+def _is_cloud_bag(path: Path) -> bool:
+    """A bag with point clouds; one of sensor packets only is the packet readers' (a bag of
+    neither is still taken here, so that ``info`` lists what it does hold)."""
+    types = _bag_types(path)
+    return is_bag(path) and (CLOUD_TYPE in types
+                             or not types & {*OUSTER_PACKET_TYPES, VELODYNE_SCAN_TYPE})
+
+
+def _pcap_of(kind: str):
+    def recognise(path: Path) -> bool:
+        return path.is_file() and path.suffix in PCAP_SUFFIXES and kind in pcap_kinds(path)
+    return recognise
+
+
+# Whether a dataloader can read a path, from the path's own content.
+RECOGNISES = {
+    RosbagDataset.name: _is_cloud_bag,
+    OusterBag.name: lambda p: bool(_bag_types(p) & set(OUSTER_PACKET_TYPES)),
+    VelodyneBag.name: lambda p: VELODYNE_SCAN_TYPE in _bag_types(p),
+    OusterCapture.name: _pcap_of("ouster"),
+    OusterOsf.name: is_osf,
+    VelodyneCapture.name: _pcap_of("velodyne"),
+    SemanticKittiSequence.name: looks_like_semantic_kitti,
+    FolderDataset.name: holds_scans,
 }
 # Dataloaders that take recording options (--topic, --base-frame, --sensor-frame, --odom-topic).
 RECORDING_DATALOADERS = (RosbagDataset.name,)
@@ -59,11 +98,12 @@ def dataloader_class(name: str) -> type:
 
 
 def detect_dataloader(path: Path) -> type:
-    """The first registered dataloader that recognises ``path``."""
+    """The one registered dataloader that recognises ``path`` (a SemanticKITTI root, which
+    also holds scan files, is not a folder of scans too)."""
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: no such file or folder.")
-    found = [cls for cls in DATALOADERS.values() if cls.detect(path)]
+    found = [cls for name, cls in DATALOADERS.items() if RECOGNISES[name](path)]
     names = {cls.name for cls in found}
     found = [cls for cls in found if not any(SHADOWS.get(n) == cls.name for n in names)]
     if len(found) > 1:

@@ -16,7 +16,6 @@ from typing import ClassVar
 from panomap.errors import DataError
 from panomap.io.bag_dataset import BagDataset, MessageSource
 from panomap.io.extras import require
-from panomap.io.sniff import CLOUD_TYPE, OUSTER_PACKET_TYPES, VELODYNE_SCAN_TYPE, bag_types
 
 
 def is_ros2_bag(path: Path) -> bool:
@@ -86,15 +85,6 @@ class RosbagDataset(BagDataset):
     """``--dataloader rosbag``: one PointCloud2 topic of a ROS 1/ROS 2 bag or an MCAP file."""
 
     name: ClassVar[str] = "rosbag"
-
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        """A bag with point clouds; one of only sensor packets is the packet readers' (a bag of
-        neither is still taken here, so that ``info`` lists what it does hold)."""
-        if not is_bag(Path(path)):
-            return False
-        types = set(bag_types(Path(path)).values())
-        return CLOUD_TYPE in types or not types & {*OUSTER_PACKET_TYPES, VELODYNE_SCAN_TYPE}
 
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  topic: str | None = None, base_frame: str | None = None,

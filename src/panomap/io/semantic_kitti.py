@@ -63,10 +63,6 @@ class SemanticKittiSequence(ScanFiles):
 
     name: ClassVar[str] = "semantic_kitti"
 
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return looks_like_semantic_kitti(path)
-
     def __init__(self, root: Path | str, sequence: str | int = "00", *,
                  require_poses: bool = True) -> None:
         """``require_poses=False``: the scans alone, every pose the identity, whatever poses

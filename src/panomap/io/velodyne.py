@@ -29,7 +29,6 @@ from panomap.io.extras import require
 from panomap.io.sniff import (
     VELODYNE_PACKET_BYTES,
     VLI16_PACKET_BYTES,
-    pcap_kinds,
     pcap_payload_sizes,
 )
 
@@ -114,11 +113,6 @@ class VelodyneCapture(CaptureReader):
     name: ClassVar[str] = "velodyne"
     options: ClassVar[tuple[str, ...]] = FRAME_OPTIONS
     fields = FIELDS
-
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        path = Path(path)
-        return path.is_file() and path.suffix in PCAP_SUFFIXES and "velodyne" in pcap_kinds(path)
 
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  require_poses: bool = True, min_frame_rotation_share: float | None = None,

@@ -51,10 +51,6 @@ class VelodyneBag(CaptureReader):
     options: ClassVar[tuple[str, ...]] = ("topic", *FRAME_OPTIONS)
     fields = FIELDS
 
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return VELODYNE_SCAN_TYPE in bag_types(Path(path)).values()
-
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  topic: str | None = None, require_poses: bool = True,
                  min_frame_rotation_share: float | None = None,
