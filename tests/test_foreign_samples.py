@@ -207,6 +207,7 @@ def test_map_refuses_the_partial_frame_unless_kept(tmp_path, capsys):
     cli("map", SAMPLES / SHORT, "--odometry", "kiss-icp", "--keep-partial-frames", "--out", run,
         *TINY, *VELODYNE_STEPS)
     assert json.loads((run / "run.json").read_text())["options"]["keep_partial_frames"] is True
+    assert json.loads((run / "map_summary.json").read_text())["partial_frames_kept"] is True
     cli("mesh", run, "-q")
     assert _mesh_vertices(run) > 100
 

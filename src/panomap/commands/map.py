@@ -127,8 +127,9 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         ("wall time (this session)", f"{s['wall_s']:.1f} s"),
         ("throughput", f"{s['points_per_s']:,.0f} points/s "
                        f"({s.get('surface_points_per_s', 0):,.0f} surface points/s)"),
-        *([("partial frames dropped", f"{s['partial_frames_dropped']} (--keep-partial-frames "
-             "keeps them)")] if "partial_frames_dropped" in s else []),
+        *([("partial frames dropped", "none: kept (--keep-partial-frames)"
+            if s.get("partial_frames_kept") else f"{s['partial_frames_dropped']} "
+            "(--keep-partial-frames keeps them)")] if "partial_frames_dropped" in s else []),
         ("points dropped outside bounds", f"{s['dropped_out_of_bounds']:,}"),
         ("dynamic / outlier points removed", f"{s['removed_dynamic']:,}"),
         ("replay memory", f"{s['replay_points']:,} points, {s['replay_bytes'] / 1e6:.1f} MB"),

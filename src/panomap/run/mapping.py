@@ -129,6 +129,7 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         dropped = getattr(getattr(dataset, "scans", dataset), "dropped_frames", None)
         if dropped is not None:  # a sensor recording: how many partial frames were left out
             summary["partial_frames_dropped"] = int(dropped)
+            summary["partial_frames_kept"] = bool(reader.get("keep_partial_frames"))
             run.write_json(run.map_summary, summary)
         # A callback with a report of its own (the live view's) adds it to the summary.
         reports = {c.summary_name: c.summary() for c in made if hasattr(c, "summary_name")}
