@@ -121,7 +121,6 @@ def find_metadata(pcap: Path) -> Path:
     """The metadata of ``pcap`` when --metadata is not given: ``CAPTURE.json``, else the one
     Ouster metadata JSON in its folder whose lidar packets have the size the capture's have
     (matched on content, so a stray JSON or a Velodyne capture's neighbour is never taken)."""
-    require("ouster.sdk", "sensors", "reading Ouster captures")
     same = pcap.with_suffix(".json")
     if same.is_file():
         return same
@@ -147,6 +146,7 @@ class OusterCapture(OusterRecording):
                  metadata: Path | str | None = None, require_poses: bool = True,
                  min_frame_rotation_share: float | None = None,
                  keep_partial_frames: bool | None = None) -> None:
+        require("ouster.sdk", "sensors", "reading Ouster captures")
         root = Path(root)
         if not root.is_file():
             raise DataError(f"{root}: no such Ouster capture (.pcap) file.")

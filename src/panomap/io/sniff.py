@@ -102,6 +102,8 @@ def pcap_kinds(path: Path) -> set[str]:
         kinds.add("velodyne")
     if set(sizes) & ouster_lidar_packet_sizes():
         kinds.add("ouster")
+    elif sizes and not kinds and not _has("ouster.sdk"):
+        kinds.add("ouster")  # cannot tell without the SDK: its reader names the extra to install
     return kinds
 
 
