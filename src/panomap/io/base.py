@@ -143,9 +143,10 @@ class CaptureReader(ScanReader):
         """Refuse to be mapped without poses, then read every frame's time and coverage once."""
         if require_poses:
             raise NoPoses(f"{self._root}: {sensor} holds no poses; map it with "
-                            "--odometry kiss-icp.")
+                          "--odometry kiss-icp.")
         # The share is the config's data.min_frame_rotation_share, passed in by whoever opens
-        # the recording (io cannot import the config); None filters nothing.
+        # the recording (io cannot import the config, which imports io); None filters nothing,
+        # as before there was a share (a run.json written then records none).
         share = 0.0 if min_share is None else float(min_share)
         self._iter: Iterator | None = None
         self._next = 0
