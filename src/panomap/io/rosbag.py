@@ -86,10 +86,6 @@ class RosbagDataset(BagDataset):
 
     name: ClassVar[str] = "rosbag"
 
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return is_bag(Path(path))
-
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  topic: str | None = None, base_frame: str | None = None,
                  sensor_frame: str | None = None, odom_topic: str | None = None,
