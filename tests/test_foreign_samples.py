@@ -205,7 +205,7 @@ def test_map_refuses_the_partial_frame_unless_kept(tmp_path, capsys):
     # Kept on request, the eighth of a rotation maps, and the run reads it again for the mesh.
     run = tmp_path / "kept"
     cli("map", SAMPLES / SHORT, "--odometry", "kiss-icp", "--keep-partial-frames", "--out", run,
-        *TINY, *VELODYNE_STEPS)
+        *TINY, *SHORT_STEPS)
     assert json.loads((run / "run.json").read_text())["options"]["keep_partial_frames"] is True
     assert json.loads((run / "map_summary.json").read_text())["partial_frames_kept"] is True
     cli("mesh", run, "-q")
@@ -243,14 +243,15 @@ def _mesh_vertices(run: Path) -> int:
     return int(re.search(r"element vertex (\d+)", header).group(1))
 
 
-# The VLP-16 sample is one small room of 15k points: three training steps leave its SDF without
-# a zero crossing, ten give a mesh.
-VELODYNE_STEPS = ["--set", "train.iterations_per_keyframe=5", "--set", "train.final_iterations=5"]
+# Three training steps can leave a small scene's SDF without a zero crossing (the VLP-16 room of
+# 15k points; with the 32-wide default MLPs every sample here); ten give a mesh.
+SHORT_STEPS = ["--set", "train.iterations_per_keyframe=5", "--set", "train.final_iterations=5"]
 
 
 @pytest.mark.parametrize(("sample", "steps"), [
-    pytest.param(OS1, [], marks=pytest.mark.slow), pytest.param(OSF, [], marks=pytest.mark.slow),
-    (OS0, []), (OUSTER_BAG, []), (VELODYNE_BAG, VELODYNE_STEPS)])
+    pytest.param(OS1, SHORT_STEPS, marks=pytest.mark.slow),
+    pytest.param(OSF, SHORT_STEPS, marks=pytest.mark.slow),
+    (OS0, SHORT_STEPS), (OUSTER_BAG, SHORT_STEPS), (VELODYNE_BAG, SHORT_STEPS)])
 def test_map_and_mesh(tmp_path, sample, steps):
     run = tmp_path / "run"
     cli("map", SAMPLES / sample, "--odometry", "kiss-icp", "--out", run, *TINY, *steps)

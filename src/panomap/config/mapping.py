@@ -77,12 +77,13 @@ class ModelConfig(Section):
     )
     num_frequencies: int = Field(128, ge=1, le=MAX_FREQUENCIES, description="Rows m of B.")
     positional_levels: int = Field(10, ge=1, le=MAX_POSITIONAL_LEVELS)
-    # 32 wide: with the hash grid holding the detail, a 64-wide MLP gave the same F-scores at
-    # 1.5x the step time (docs/benchmarks-log/speed.md, 2026-12-24).
+    # SDF 32 wide: with the hash grid holding the detail, 64 gave the same F-scores at 1.5x the
+    # step time. The semantic head stays 64 wide: at 32 it learnt too slowly on short budgets
+    # (docs/benchmarks-log/speed.md, 2026-12-24).
     hidden_dim: int = Field(32, ge=1, le=MAX_WIDTH, description="Width of the SDF MLP.")
     num_hidden_layers: int = Field(2, ge=1, le=MAX_LAYERS,
                                    description="Hidden layers of the SDF MLP.")
-    semantic_hidden_dim: int = Field(32, ge=1, le=MAX_WIDTH,
+    semantic_hidden_dim: int = Field(64, ge=1, le=MAX_WIDTH,
                                      description="Width of the semantic MLP.")
     semantic_num_hidden_layers: int = Field(2, ge=1, le=MAX_LAYERS,
                                             description="Hidden layers, semantic MLP.")
@@ -218,7 +219,7 @@ class TrainConfig(Section):
     )
     learning_rate: float = Field(1e-2, gt=0.0)
     final_lr_fraction: float = Field(
-        0.1, gt=0.0, le=1.0, description="The step size at the end of the final pass, as a "
+        1.0, gt=0.0, le=1.0, description="The step size at the end of the final pass, as a "
         "fraction of learning_rate (cosine decay over the pass; 1 = constant).")
     checkpoint_every_keyframes: int = Field(10, ge=1)
     seed: int = 0

@@ -51,7 +51,6 @@ train:
   iterations_per_keyframe: 8
   final_iterations: 240
   learning_rate: 1.0e-3
-  final_lr_fraction: 1.0        # a constant step size, as it was then
   checkpoint_every_keyframes: 10
   device: auto
   num_threads: 1
