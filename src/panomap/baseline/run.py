@@ -18,7 +18,7 @@ def run_tsdf_baseline(dataset, cfg: Config, voxel_m: float, mesh_path: Path,
                       gt_dir: Path | None, progress: bool = True) -> dict | None:
     """Write the baseline's mesh to ``mesh_path``; return its metrics when ``gt_dir`` is given."""
     from panomap.eval.evaluate import evaluate_map
-    from panomap.eval.ground_truth import load_gt_points
+    from panomap.eval.ground_truth import load_gt_mesh, load_gt_points
 
     t0 = time.perf_counter()
     res = run_tsdf(dataset, cfg.data, cfg.sampling.keyframe_every, voxel_m, progress=progress)
@@ -43,5 +43,6 @@ def run_tsdf_baseline(dataset, cfg: Config, voxel_m: float, mesh_path: Path,
         def label_fn(x):
             return np.zeros(len(x), np.uint8)
     out = evaluate_map(res.vertices, res.faces, gt_xyz, gt_ids, label_fn, cfg.eval, memory,
-                       "label of the nearest TSDF mesh vertex (nearest integrated point)")
+                       "label of the nearest TSDF mesh vertex (nearest integrated point)",
+                       gt_mesh=load_gt_mesh(gt_dir))
     return out | {"method": "tsdf", "time_s": build_s, "num_keyframes": res.num_keyframes}

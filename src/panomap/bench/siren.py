@@ -27,7 +27,7 @@ def run_siren_baseline(data: Path, base: Config, out_dir: Path, sequence: str = 
     """
     from panomap.errors import DataError
     from panomap.eval.evaluate import evaluate_map
-    from panomap.eval.ground_truth import load_gt_points
+    from panomap.eval.ground_truth import load_gt_mesh, load_gt_points
     from panomap.io import open_dataset
     from panomap.mesh.colour import nearest_labels
     from panomap.mesh.ply import read_semantic_ply
@@ -72,8 +72,8 @@ def run_siren_baseline(data: Path, base: Config, out_dir: Path, sequence: str = 
         return nearest_labels(x, xyz, ids)
 
     out = evaluate_map(mesh["vertices"], mesh["faces"], gt_xyz, gt_ids, label_fn, base.eval,
-                       memory, "label of the nearest labelled map point (SIREN has no labels)"
-                       ) | out
+                       memory, "label of the nearest labelled map point (SIREN has no labels)",
+                       gt_mesh=load_gt_mesh(gt_dir)) | out
     run.write_json(run.metrics, out)
     return out
 

@@ -32,6 +32,16 @@ class MeshConfig(Section):
         0.2, gt=0.0, description="Mesh only cells this close to a map point; None = everywhere."
     )
     tile_cells: int = Field(128, ge=8, description="x/y tile size; bounds the memory.")
+    confidence_radius_m: float = Field(
+        0.5, gt=0.0, description="Vertex confidence: count the map points within this radius.")
+    confidence_full_points: int = Field(
+        12, ge=1, description="Map points within the radius that make confidence 1 (a surface "
+        "seen all over: about pi r^2 / export_points_voxel_m^2).")
+    min_confidence: float = Field(
+        0.0, ge=0.0, le=1.0, description="Faces whose mean vertex confidence is below this are "
+        "dropped or marked (low_confidence); 0 keeps and marks nothing.")
+    low_confidence: Literal["drop", "mark"] = Field(
+        "drop", description="drop: remove those faces; mark: keep them, their colour greyed.")
     query_chunk_points: int = Field(262_144, ge=1024)
 
 
@@ -43,6 +53,10 @@ class EvalConfig(Section):
     prbonn_thresholds_m: tuple[float, ...] = Field((0.1, 0.2), description="PRBonn P/R/F.")
     prbonn_down_sample_m: float = Field(0.05, gt=0.0, description="PRBonn voxel size.")
     prbonn_truncation_m: float = Field(0.5, gt=0.0, description="PRBonn outlier truncation.")
+    surface_thresholds_m: tuple[float, ...] = Field(
+        (0.05, 0.1, 0.2), description="Protocol surface P/R/F (precision against the GT mesh).")
+    surface_confidence_levels: tuple[float, ...] = Field(
+        (), description="Also score the mesh's faces at or above each vertex confidence level.")
     miou_max_points: int | None = Field(
         1_000_000, ge=1, description="Labelled GT points for mIoU (random subset); None = all."
     )

@@ -9,7 +9,7 @@ import numpy as np
 
 from panomap.config import EvalConfig
 from panomap.eval.evaluate import evaluate_map, label_subset
-from panomap.eval.ground_truth import load_gt_points
+from panomap.eval.ground_truth import load_gt_mesh, load_gt_points
 from panomap.eval.semantic import miou
 
 UNLABELLED = "none: the map was built from unlabelled scans, so only its geometry is scored"
@@ -44,22 +44,23 @@ def nearest_map_point_miou(scene, gt_xyz: np.ndarray, gt_ids: np.ndarray,
 
 def evaluate_scene(scene, model_file: Path, mesh_path: Path, gt_dir: Path,
                    eval_cfg: EvalConfig) -> dict:
-    """Both reconstruction protocols on ``mesh_path``, mIoU of the semantic head and of the
-    nearest map point, and the map's memory."""
+    """The three reconstruction protocols on ``mesh_path`` (surface only where ``gt_dir`` has a
+    mesh), mIoU of the semantic head and of the nearest map point, and the map's memory."""
     from panomap.mesh.colour import map_is_labelled
     from panomap.mesh.ply import read_semantic_ply
 
     t0 = time.perf_counter()
     mesh = read_semantic_ply(mesh_path)
     gt_xyz, gt_ids = load_gt_points(gt_dir)
+    surface = {"gt_mesh": load_gt_mesh(gt_dir), "confidence": mesh["confidence"]}
     if not map_is_labelled(scene):  # unlabelled scans made it: score the geometry only
         out = evaluate_map(mesh["vertices"], mesh["faces"], gt_xyz, gt_ids, None, eval_cfg,
-                           panomap_memory(scene, model_file), UNLABELLED)
+                           panomap_memory(scene, model_file), UNLABELLED, **surface)
         out["semantic_nearest_map_point"] = {"miou": None, "label_source": UNLABELLED}
     else:
         out = evaluate_map(mesh["vertices"], mesh["faces"], gt_xyz, gt_ids, scene.semantics,
                            eval_cfg, panomap_memory(scene, model_file),
-                           "semantic head at the GT points")
+                           "semantic head at the GT points", **surface)
         out["semantic_nearest_map_point"] = nearest_map_point_miou(scene, gt_xyz, gt_ids,
                                                                    eval_cfg)
     out["method"] = "panomap"

@@ -67,6 +67,47 @@ def prbonn_table(results: dict[str, dict]) -> Table:
     return table
 
 
+def surface_table(results: dict[str, dict]) -> Table:
+    """Protocol surface: P (mesh samples vs the exact GT mesh), R (GT hit points vs the mesh)
+    and F at each threshold, one row per method and threshold."""
+    table = Table(title="surface protocol (precision vs the exact GT mesh, recall of the GT "
+                        "hit points)")
+    for col in ("method", "acc (m)", "comp (m)", "threshold", "P (%)", "R (%)", "F (%)"):
+        table.add_column(col, justify="right" if col != "method" else "left")
+    for name, m in results.items():
+        s = m.get("surface") or {}
+        for t, v in (s.get("by_threshold") or {}).items():
+            table.add_row(name, _num(s.get("accuracy_m")), _num(s.get("completeness_m")),
+                          f"{t} m", _pct(v["precision"]), _pct(v["recall"]), _pct(v["fscore"]))
+    return table
+
+
+def surface_class_table(results: dict[str, dict]) -> Table | None:
+    """Protocol surface per GT class: each method's share of the mesh and P at each threshold
+    (None when no method has classes to show)."""
+    per = {n: (m.get("surface") or {}).get("per_class") for n, m in results.items()}
+    per = {n: p for n, p in per.items() if p}
+    if not per:
+        return None
+    ts = list(next(iter(next(iter(per.values())).values()))["by_threshold"])
+    table = Table(title="surface protocol per GT class (share of the mesh area, precision)")
+    table.add_column("class")
+    for name in per:
+        table.add_column(f"{name} share (%)", justify="right")
+        for t in ts:
+            table.add_column(f"{name} P@{t} (%)", justify="right")
+    classes = list(dict.fromkeys(c for p in per.values() for c in p))
+    for c in classes:
+        cells = []
+        for p in per.values():
+            row = p.get(c) or {}
+            cells.append(_pct(row.get("mesh_share")))
+            cells += [_pct(((row.get("by_threshold") or {}).get(t) or {}).get("precision"))
+                      for t in ts]
+        table.add_row(c, *cells)
+    return table
+
+
 def per_class_table(results: dict[str, dict]) -> Table:
     """Per-class IoU (%) for each method."""
     names: list[str] = []
@@ -85,8 +126,17 @@ def per_class_table(results: dict[str, dict]) -> Table:
 
 
 def print_results(results: dict[str, dict], title: str) -> None:
-    """The comparison, PRBonn and per-class tables, at least 110 columns wide (they need ~105)."""
+    """The comparison, PRBonn, surface and per-class tables, at least 110 columns wide (they
+    need ~105)."""
     con = Console(width=max(Console().width, 110))
     con.print(comparison_table(results, title))
     con.print(prbonn_table(results))
+    if any(m.get("surface") for m in results.values()):
+        con.print(surface_table(results))
+        by_class = surface_class_table(results)
+        if by_class is not None:
+            con.print(by_class)
+    notes = {m.get("surface_note") for m in results.values()} - {None}
+    for note in sorted(notes):  # real data: one line, not an empty table
+        con.print(f"{note}.")
     con.print(per_class_table(results))

@@ -28,6 +28,7 @@ from panomap.io.labels import NUM_TRAIN_CLASSES
 SEMANTIC_TRAIN = "semantic_train"
 SEMANTIC_RAW = "semantic_raw"
 LEGACY_SEMANTIC = "semantic"
+CONFIDENCE = "confidence"  # per-vertex float in [0, 1], panomap.mesh.confidence
 # A triangle in the packed binary layout: the list count, then three vertex indices.
 FACE_INDICES = [("n", "u1"), ("v", "<i4", (3,))]
 
@@ -196,16 +197,21 @@ def semantic_of(records: np.ndarray, space: str, path: Path, where: str) -> np.n
 
 
 def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray,
-                       colors: np.ndarray, semantic: np.ndarray) -> int:
-    """The scene mesh: per-vertex colour and ``semantic_train``; returns the file size."""
+                       colors: np.ndarray, semantic: np.ndarray,
+                       confidence: np.ndarray | None = None) -> int:
+    """The scene mesh: per-vertex colour, ``semantic_train`` and, when given, the float
+    ``confidence`` (panomap.mesh.confidence); returns the file size."""
     colors = np.asarray(colors)
-    return write_ply(path, vertices, faces, vertex={
-        "red": (colors[:, 0], "u1"), "green": (colors[:, 1], "u1"),
-        "blue": (colors[:, 2], "u1"), SEMANTIC_TRAIN: (semantic, "u1")})
+    vertex = {"red": (colors[:, 0], "u1"), "green": (colors[:, 1], "u1"),
+              "blue": (colors[:, 2], "u1"), SEMANTIC_TRAIN: (semantic, "u1")}
+    if confidence is not None:
+        vertex[CONFIDENCE] = (np.asarray(confidence, np.float32), "f4")
+    return write_ply(path, vertices, faces, vertex=vertex)
 
 
 def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
-    """``vertices``, ``faces``, ``colors`` and ``semantic`` (train ids) of a scene mesh."""
+    """``vertices``, ``faces``, ``colors``, ``semantic`` (train ids) and ``confidence`` (None in
+    a mesh written without it) of a scene mesh."""
     path = Path(path)
     xyz, faces, v, _ = read_mesh(path, "mesh file")
     for key in ("red", "green", "blue"):
@@ -213,4 +219,14 @@ def read_semantic_ply(path: Path) -> dict[str, np.ndarray]:
             raise DataError(f"{path}: has no per-vertex '{key}' property.")
     return {"vertices": xyz, "faces": faces,
             "colors": np.stack([v["red"], v["green"], v["blue"]], axis=1),
-            "semantic": semantic_of(v, SEMANTIC_TRAIN, path, "vertex").astype(np.uint8)}
+            "semantic": semantic_of(v, SEMANTIC_TRAIN, path, "vertex").astype(np.uint8),
+            "confidence": _confidence_of(v, path)}
+
+
+def _confidence_of(records: np.ndarray, path: Path) -> np.ndarray | None:
+    if CONFIDENCE not in (records.dtype.names or ()):
+        return None
+    conf = np.asarray(records[CONFIDENCE], np.float32)
+    if not np.all((conf >= 0) & (conf <= 1)):  # NaN fails too
+        raise DataError(f"{path}: holds per-vertex confidences outside [0, 1].")
+    return conf

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from panomap.mesh.colour import (
     map_is_labelled,
     vertex_labels,
 )
+from panomap.mesh.confidence import keep_confident, mark_colours, vertex_confidence
 from panomap.mesh.extract import MeshResult, extract_mesh
 from panomap.mesh.grid import Grid, scene_grid
 from panomap.mesh.mask import MapMask
@@ -34,6 +35,8 @@ class SceneMesh:
     path: Path | None = None
     file_bytes: int = 0
     color_by: str = "nearest"  # what coloured it: a labelled rule, or height / normal
+    confidence: np.ndarray | None = None  # (V,) per vertex, see panomap.mesh.confidence
+    low_confidence_faces: int = 0  # below cfg.min_confidence: dropped or marked
 
 
 def grid_for_scene(scene, cfg: MeshConfig) -> Grid:
@@ -80,12 +83,31 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
         labels = (vertex_labels(result.vertices, color_by, scene, cfg.query_chunk_points)
                   if len(result.vertices) else np.zeros(0, np.uint8))
         colors = label_colors(labels)
-    sm = SceneMesh(result, labels, grid, time.perf_counter() - t0, color_by=color_by)
+    conf = vertex_confidence(result.vertices, scene.map_points()[0], cfg.confidence_radius_m,
+                             cfg.confidence_full_points)
+    result, labels, colors, conf, n_low = _apply_confidence(result, labels, colors, conf, cfg)
+    sm = SceneMesh(result, labels, grid, time.perf_counter() - t0, color_by=color_by,
+                   confidence=conf, low_confidence_faces=n_low)
     if out_path is not None:
         sm.path = Path(out_path)
         sm.file_bytes = write_semantic_ply(sm.path, result.vertices, result.faces, colors,
-                                           labels)
+                                           labels, confidence=conf)
     return sm
+
+
+def _apply_confidence(result: MeshResult, labels: np.ndarray, colors: np.ndarray,
+                      conf: np.ndarray, cfg: MeshConfig):
+    """Drop or mark the faces below ``cfg.min_confidence``; returns the mesh, labels, colours
+    and confidence that are kept, and how many faces were low."""
+    if cfg.min_confidence <= 0 or len(result.faces) == 0:
+        return result, labels, colors, conf, 0
+    if cfg.low_confidence == "mark":
+        n_low = int(len(result.faces) - len(keep_confident(
+            result.vertices, result.faces, conf, cfg.min_confidence)[1]))
+        return result, labels, mark_colours(colors, conf, cfg.min_confidence), conf, n_low
+    v, f, used = keep_confident(result.vertices, result.faces, conf, cfg.min_confidence)
+    kept = replace(result, vertices=v, faces=f)
+    return kept, labels[used], colors[used], conf[used], int(len(result.faces) - len(f))
 
 
 def summary_table(sm: SceneMesh):
@@ -104,6 +126,7 @@ def summary_table(sm: SceneMesh):
         ("SDF queries", f"{sm.mesh.num_queries:,} ({sm.mesh.num_queries / g.num_nodes:.1%})"),
         ("CPU threads", f"{compute_threads()}"),
         ("coloured by", sm.color_by),
+        ("faces below the confidence threshold", f"{sm.low_confidence_faces:,}"),
         ("time (s)", f"{sm.seconds:.1f}"),
         ("file size (MB)", f"{sm.file_bytes / 1e6:.2f}"),
     ):

@@ -21,6 +21,7 @@ from panomap.run.stages import Run
 from panomap.viz.viewer.scene import (
     ViewScene,
     add_cars,
+    add_confidence,
     add_error,
     add_loss,
     add_mesh_layer,
@@ -115,6 +116,8 @@ def semantic_scene(run: Run) -> ViewScene:
     unlabelled = not m["semantic"].any()  # a geometry-only map: keep the PLY's own colours
     add_mesh_layer(scene, "semantic", m["vertices"], m["faces"], m["semantic"],
                    rgb=m["colors"] if unlabelled else None)
+    if m["confidence"] is not None:  # meshes written before the confidence have none
+        add_confidence(scene, m["confidence"])
     return scene
 
 
@@ -145,9 +148,15 @@ def run_scene(run_dir: Path, data: Path | None = None, gt: Path | None = None,
 
         add_replay(scene, *SceneMap.load(run.root).map_points())
     if gt is not None:
-        from panomap.eval.ground_truth import load_gt_points
+        from panomap.eval.ground_truth import load_gt_mesh, load_gt_points
+        from panomap.eval.surface import mesh_to_gt_distance
 
-        add_error(scene, vertices, load_gt_points(gt)[0])
+        gt_mesh = load_gt_mesh(gt)
+        if gt_mesh is not None:  # the exact surface: completion between rings is no error
+            add_error(scene, vertices, distances=mesh_to_gt_distance(vertices, gt_mesh),
+                      reference="ground-truth mesh")
+        else:
+            add_error(scene, vertices, load_gt_points(gt)[0])
     if run.loss_json.is_file():
         _add_loss(scene, run)
     return scene

@@ -161,20 +161,40 @@ def add_replay(scene: ViewScene, xyz: np.ndarray, train_ids: np.ndarray, seed: i
     scene.meta["replay"] = {"points": int(len(keep)), "of": int(len(xyz))}
 
 
-def add_error(scene: ViewScene, vertices: np.ndarray, gt_xyz: np.ndarray,
-              max_m: float = ERROR_BAR_MAX_M) -> dict:
-    """Each semantic-mesh vertex's distance to the nearest ground-truth point, on a fixed bar."""
+def _lut(name: str) -> list:
     import matplotlib
+
+    return (matplotlib.colormaps[name](np.linspace(0, 1, 256))[:, :3] * 255).round().astype(
+        int).tolist()
+
+
+def add_error(scene: ViewScene, vertices: np.ndarray, gt_xyz: np.ndarray | None = None,
+              max_m: float = ERROR_BAR_MAX_M, distances: np.ndarray | None = None,
+              reference: str = "nearest ground-truth hit point") -> dict:
+    """Each semantic-mesh vertex's error on a fixed bar: ``distances`` when given (the exact
+    distance to the GT mesh, protocol surface), else the distance to the nearest ``gt_xyz``."""
     from scipy.spatial import cKDTree
 
-    tree = cKDTree(np.asarray(gt_xyz, np.float64))
-    dist, _ = tree.query(vertices, k=1, workers=compute_threads())
+    if distances is None:
+        tree = cKDTree(np.asarray(gt_xyz, np.float64))
+        distances, _ = tree.query(vertices, k=1, workers=compute_threads())
+    dist = np.asarray(distances, np.float64)
     scene.add("semantic_err", dist, "f4")
-    lut = (matplotlib.colormaps["viridis"](np.linspace(0, 1, 256))[:, :3] * 255).round()
-    info = {"max_m": float(max_m), "lut": lut.astype(int).tolist(),
+    info = {"max_m": float(max_m), "lut": _lut("viridis"), "reference": reference,
             "median_m": float(np.median(dist)) if len(dist) else 0.0,
             "p90_m": float(np.percentile(dist, 90)) if len(dist) else 0.0}
     scene.meta["error"] = info
+    return info
+
+
+def add_confidence(scene: ViewScene, confidence: np.ndarray) -> dict:
+    """The semantic mesh's per-vertex confidence (0..1, panomap.mesh.confidence) as a colouring;
+    dark is unsure."""
+    conf = np.asarray(confidence, np.float64).reshape(-1)
+    scene.add("semantic_conf", conf, "f4")
+    info = {"lut": _lut("cividis"), "median": float(np.median(conf)) if len(conf) else 0.0,
+            "share_below_half": float(np.mean(conf < 0.5)) if len(conf) else 0.0}
+    scene.meta["confidence"] = info
     return info
 
 

@@ -179,16 +179,20 @@ function build(m, A) {
 
 // --- what is visible ---------------------------------------------------------------------------
 function applyState() {
-  // The error layer is measured on the semantic mesh, so it shows that mesh (without cars).
-  const o = S.objects, pan = S.base === "panoptic" && o.panoptic && S.colour !== "error";
+  // The error and confidence layers are measured on the semantic mesh, so they show that mesh
+  // (without cars).
+  const o = S.objects, pan = S.base === "panoptic" && o.panoptic && S.colour === "classes";
   if (o.semantic) {
     o.semantic.visible = !pan;
     const attr = o.semantic.geometry.getAttribute("color");
-    const want = S.colour === "error" && S.manifest.error ? "error" : "classes";
+    const want = S.manifest[S.colour] ? S.colour : "classes";
     if (S.semanticMode !== want) {
       attr.array.set(want === "error"
         ? errorColours(S.arrays.semantic_err, S.arrays.semantic_shade, S.manifest.error)
-        : S.semanticClassColours);
+        : want === "confidence"
+          ? errorColours(S.arrays.semantic_conf, S.arrays.semantic_shade,
+            { ...S.manifest.confidence, max_m: 1 })
+          : S.semanticClassColours);
       S.semanticMode = want;
       attr.needsUpdate = true;
     }
@@ -252,11 +256,20 @@ function buildPanel(m) {
       choice("radio", "cars", "completed", "completed cars", S.cars === "completed", setCars),
       choice("radio", "cars", "observed", "observed points only", S.cars === "observed", setCars)));
   }
-  if (m.error) {
-    const setColour = (t) => { S.colour = t.checked ? "error" : "classes"; applyState(); };
-    layers.append(choice("checkbox", "colour", "error", "error to ground truth",
-      S.colour === "error", setColour));
-    layers.append(colourBar(m.error));
+  if (m.error || m.confidence) {
+    const setColour = (t) => { S.colour = t.value; applyState(); };
+    layers.append(choice("radio", "colour", "classes", "colour by class", S.colour === "classes",
+      setColour));
+    if (m.error) {
+      layers.append(choice("radio", "colour", "error", `error to the ${m.error.reference || "ground truth"}`,
+        S.colour === "error", setColour));
+      layers.append(colourBar(m.error));
+    }
+    if (m.confidence) {
+      layers.append(choice("radio", "colour", "confidence", "confidence (observations near)",
+        S.colour === "confidence", setColour));
+      layers.append(confidenceBar(m.confidence));
+    }
   }
   if (m.trajectory) layers.append(choice("checkbox", "show", "trajectory",
     `trajectory (${m.trajectory.keyframes} keyframes)`, S.showTrajectory,
@@ -293,6 +306,16 @@ function colourBar(bar) {
     el("span", {}, `${(bar.max_m / 2).toFixed(2)} m`), el("span", {}, `≥ ${bar.max_m.toFixed(2)} m`));
   return el("div", { class: "bar" }, c, ticks,
     el("div", { class: "small" }, `median ${bar.median_m.toFixed(3)} m, 90 % below ${bar.p90_m.toFixed(3)} m`));
+}
+
+function confidenceBar(bar) {
+  const c = el("canvas", { id: "confidencebar", width: 256, height: 14 });
+  const g = c.getContext("2d");
+  bar.lut.forEach((rgb, i) => { g.fillStyle = `rgb(${rgb.join(",")})`; g.fillRect(i, 0, 1, 14); });
+  const ticks = el("div", { class: "ticks" }, el("span", {}, "0 (unsure)"), el("span", {}, "0.5"),
+    el("span", {}, "1 (seen all over)"));
+  return el("div", { class: "bar" }, c, ticks, el("div", { class: "small" },
+    `median ${bar.median.toFixed(2)}, ${(100 * bar.share_below_half).toFixed(1)} % below 0.5`));
 }
 
 function lossPlot(loss) {
