@@ -104,7 +104,10 @@ def test_quick_bench_writes_four_tables_and_resumes(tiny_city, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     rows = _rows(out / "tables.csv")
     tables = {r["table"] for r in rows}
-    assert tables == {"I", "II", "III", "III-growth", "IV-paper", "IV-prbonn"}
+    assert tables == {"I", "II", "III", "III-growth", "IV-paper", "IV-prbonn", "IV-surface"}
+    surface = {r["row"]: r for r in rows
+               if r["table"] == "IV-surface" and r["metric"] == "F@0.1 (%)"}
+    assert 0.0 < float(surface["TSDF 0.1 m"]["ours"]) <= 100.0
     t1 = [r for r in rows if r["table"] == "I"]
     assert len({r["row"] for r in t1}) == 8  # 4 samplings x 2 lengths
     assert {r["metric"] for r in t1} == {"CD (m^2)", "mIoU (%)", "mIoU-17 (%)", "F@0.1 (%)",

@@ -15,7 +15,7 @@ from panomap.cli import main
 from panomap.run.view import run_scene
 from panomap.scene.preprocess import keyframe_indices
 from panomap.viz.viewer.export import export_html
-from panomap.viz.viewer.scene import ERROR_BAR_MAX_M
+from panomap.viz.viewer.scene import ERROR_BAR_MAX_M, ViewScene, add_error
 from panomap.viz.viewer.server import ViewerServer
 
 ROAD, BUILDING = 9, 13
@@ -57,6 +57,18 @@ def test_error_layer_is_the_distance_to_the_ground_truth(viewer_run, tiny_city):
     assert s.meta["error"]["max_m"] == ERROR_BAR_MAX_M and len(s.meta["error"]["lut"]) == 256
     assert 0 < s.meta["error"]["median_m"] < ERROR_BAR_MAX_M  # a mapped surface, not noise
     assert "replay" not in s.meta
+    # The city has its exact mesh: the error is to that surface, not to the nearest hit point,
+    # which is at least as far from every vertex.
+    assert s.meta["error"]["reference"] == "ground-truth mesh"
+    from panomap.eval.ground_truth import load_gt_points
+
+    gt_xyz = load_gt_points(tiny_city / "ground_truth")[0]
+    to_points = add_error(ViewScene(), s.arrays["semantic_pos"].reshape(-1, 3), gt_xyz)
+    assert to_points["reference"] == "nearest ground-truth hit point"
+    assert to_points["median_m"] > s.meta["error"]["median_m"]
+    conf = s.arrays["semantic_conf"]
+    assert conf.size == err.size and conf.min() >= 0 and conf.max() <= 1
+    assert 0 < s.meta["confidence"]["median"] <= 1 and len(s.meta["confidence"]["lut"]) == 256
 
 
 def _get(url_host: str, port: int, path: str, method: str = "GET"):

@@ -3,7 +3,8 @@
 OUT/ holds ``data/`` (the bench city, unless DATA is given), ``growth_data/`` (the long
 sequence of the growth curve), ``runs/<key>/`` (each map), ``results/<key>.json`` (each
 experiment's scores; a finished experiment is never run again), ``tables.md``, ``tables.csv``,
-``table1.png`` ... ``table4.png`` and ``bench.json`` (settings and timings).
+``table1.png`` ... ``table4.png`` and ``bench.json`` (settings and timings). Table IV comes
+under three protocols: the paper's, PRBonn's and ``surface`` (against the city's exact mesh).
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
     import torch
 
     from panomap.bench.figures import write_figures
+    from panomap.bench.table_surface import table_surface
     from panomap.bench.tables import build_tables, to_csv, to_markdown
 
     # One thread: on a shared 2-core machine a second OpenMP thread mostly spin-waits
@@ -100,7 +102,7 @@ def run_paper_bench(out: Path, data: Path | None = None, quick: bool = False,
         if phase == 0 and growth:
             grow = (load_result(out, "growth") if tables_only
                     else _growth(out, data, settings, progress, con))
-    tables = build_tables(results, exps, settings, grow)
+    tables = build_tables(results, exps, settings, grow) + [table_surface(results, exps)]
     header = (f"panomap bench paper{' --quick' if quick else ''}: city '{settings.city}' "
               f"seed {settings.seed}, data {data}.")
     atomic_write_text(out / "tables.md", to_markdown(tables, header))
