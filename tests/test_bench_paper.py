@@ -167,3 +167,25 @@ def test_a_result_made_under_other_settings_is_run_again(tmp_path):
     path.write_text(json.dumps({"key": key}))  # written before results kept their settings
     assert load_result(tmp_path, key, sha(QUICK)) is None
     assert load_result(tmp_path, key) is not None  # --tables-only reads it as it is
+
+
+def test_table_four_under_protocol_surface_reads_each_methods_scores():
+    from panomap.bench.table_surface import table_surface
+    from panomap.bench.tables import to_markdown
+
+    exps = [e for e in all_experiments(FULL) if e.key in ("tsdf", "preset_cpu")]
+
+    def scores(f05: float, f10: float) -> dict:
+        bt = {t: {"precision": f, "recall": f, "fscore": f}
+              for t, f in (("0.05", f05), ("0.1", f10), ("0.2", 1.0))}
+        return {"surface": {"by_threshold": bt}, "time_s": 10.0}
+
+    t = table_surface({"tsdf": scores(0.8, 0.9), "preset_cpu": scores(0.7, 0.95)}, exps)
+    rows = {r[0]: r for r in t.rows}
+    cpu = next(r for name, r in rows.items() if "cpu" in name)
+    assert cpu[t.columns.index("F@0.05 (%)")] == pytest.approx(70.0)
+    assert cpu[t.columns.index("F@0.1 (%)")] == pytest.approx(95.0)
+    assert "TSDF" in t.verdict  # the TSDF has the higher F@0.05 here
+    # A map without a GT mesh has no numbers: no verdict rather than a wrong one.
+    t = table_surface({"tsdf": scores(0.8, 0.9), "preset_cpu": {"surface": None}}, exps)
+    assert t.verdict.startswith("no verdict") and "IV: reconstruction" in to_markdown([t])

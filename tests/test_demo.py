@@ -34,6 +34,10 @@ def test_demo_runs_end_to_end_on_tiny(tiny_city, tmp_path):
     assert m["paper"]["fscore"] > 0.5 and m["paper"]["num_pred"] == 100_000
     assert m["semantic"]["miou"] > 0.3 and "road" in m["semantic"]["per_class"]
     assert set(m["prbonn"]["by_threshold"]) == {"0.1", "0.2"}
+    for scored in (m, s["tsdf"]):  # the baseline is scored against the GT mesh the same way
+        assert set(scored["surface"]["by_threshold"]) == {"0.05", "0.1", "0.2"}
+        assert 0.3 < scored["surface"]["by_threshold"]["0.2"]["precision"] <= 1.0
+        assert "road" in scored["surface"]["per_class"]
     assert s["tsdf"]["memory"]["map_bytes"] > m["memory"]["map_bytes"] > 0
     assert s["instances"]["completed"] >= 1 and s["instances"]["failed"] == 0
     # What the README's figures say the demo ran on (benchmarks/readme_figures.py --run).

@@ -69,6 +69,8 @@ def test_the_mesher_writes_drops_and_marks_by_confidence(viewer_run, tmp_path):
 
     cfg = Run.open(viewer_run).config.mesh
     scene = SceneMap.load(viewer_run)
+    assert cfg.min_confidence > 0 and cfg.low_confidence == "drop"  # the default drops
+    cfg = cfg.model_copy(update={"min_confidence": 0.0})
     full = mesh_scene(scene, cfg, tmp_path / "all.ply", progress=False)
     conf = read_semantic_ply(tmp_path / "all.ply")["confidence"]
     np.testing.assert_array_equal(conf, full.confidence)

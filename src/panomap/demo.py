@@ -197,6 +197,21 @@ def _stages(run: Run, cfg: Config, data: Path | None, labels: dict, resume: bool
     if near is not None:
         con.print(f"panomap mIoU by the nearest labelled map point (the paper's colouring rule) "
                   f"instead of the semantic head: {100 * near:.2f} %")
+    con.print(_surface_line(results))
     con.print(f"map memory: TSDF / panomap = {ratio:.0f}x; total {summary['total_s']:.0f} s; "
               f"results in {run.root}")
     return summary
+
+
+def _surface_line(results: dict[str, dict]) -> str:
+    """F@0.05 / F@0.1 under protocol surface, the numbers protocol A cannot give (it scores a
+    surface filled in between far rings as error)."""
+    parts = []
+    for name, m in results.items():
+        bt = (m.get("surface") or {}).get("by_threshold") or {}
+        f = [bt.get(t, {}).get("fscore") for t in ("0.05", "0.1")]
+        if None not in f:
+            parts.append(f"{name} {100 * f[0]:.1f} / {100 * f[1]:.1f} %")
+    if not parts:
+        return "protocol surface: skipped (no ground-truth mesh)."
+    return "surface protocol F@0.05 / F@0.1 (vs the exact GT mesh): " + ", ".join(parts)

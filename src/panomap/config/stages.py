@@ -37,8 +37,10 @@ class MeshConfig(Section):
     confidence_full_points: int = Field(
         12, ge=1, description="Map points within the radius that make confidence 1 (a surface "
         "seen all over: about pi r^2 / export_points_voxel_m^2).")
+    # 0.3: on the small city it lifts P@0.1 by 3 points for 0.2 points of R@0.1 (the sweep in
+    # docs/benchmarks-log/quality.md "Vertex confidence"); higher levels cost thin poles.
     min_confidence: float = Field(
-        0.0, ge=0.0, le=1.0, description="Faces whose mean vertex confidence is below this are "
+        0.3, ge=0.0, le=1.0, description="Faces whose mean vertex confidence is below this are "
         "dropped or marked (low_confidence); 0 keeps and marks nothing.")
     low_confidence: Literal["drop", "mark"] = Field(
         "drop", description="drop: remove those faces; mark: keep them, their colour greyed.")

@@ -52,3 +52,4 @@ train:
 mesh:
   resolution_m: 0.2
   mask_distance_m: 0.5
+  min_confidence: 0.0           # the paper meshes every cell near the map: no confidence cut
