@@ -191,8 +191,12 @@ def test_page_shows_the_map_and_its_layers_switch(browser, served):
     assert info.startswith(f"car {car['id']}: {car['points']:,} points, fit error"), info
 
     _click(browser, "colour-error")  # distance to the ground truth on the fixed bar
-    assert _changed(_canvas(browser), panoptic) > 1000
+    error = _canvas(browser)
+    assert _changed(error, panoptic) > 1000
     assert browser.find_element(By.ID, "colourbar").is_displayed()
+    _click(browser, "colour-confidence")  # the mesh's per-vertex confidence instead
+    assert _changed(_canvas(browser), error) > 1000
+    assert browser.find_element(By.ID, "confidencebar").is_displayed()
 
 
 def test_export_opens_offline(browser, viewer_run, tmp_path):
