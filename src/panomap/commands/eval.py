@@ -22,7 +22,11 @@ def eval_command(
     sets: options.Set = None,
     device: options.Device = None,
 ) -> None:
-    """Evaluate a run: Chamfer, P/R/F (paper and PRBonn protocols), mIoU, map memory."""
+    """Evaluate a run: Chamfer, P/R/F (paper, PRBonn and surface protocols), mIoU, map memory.
+
+    Protocol surface scores precision against the exact ground-truth mesh (a simulated city's
+    ground_truth/mesh.ply); without one it is skipped with a note.
+    """
     from rich.console import Console
 
     from panomap.config import with_overrides

@@ -1,1 +1,2 @@
-"""Evaluation: reconstruction metrics (paper and PRBonn protocols), mIoU and map memory."""
+"""Evaluation: reconstruction metrics (paper, PRBonn and surface protocols), mIoU and map
+memory."""
