@@ -73,6 +73,11 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
                           coarse_factor=cfg.coarse_factor, safety=cfg.refine_safety,
                           chunk=cfg.query_chunk_points, tile_cells=cfg.tile_cells,
                           progress=progress, mask=map_mask(scene, cfg))
+    conf = vertex_confidence(result.vertices, scene.map_points()[0], cfg.confidence_radius_m,
+                             cfg.confidence_full_points)
+    # Dropped faces go before colouring: the height colours span the kept mesh's z range, and
+    # no class query is spent on vertices that are not written.
+    result, conf, n_low = _drop_unconfident(result, conf, cfg)
     color_by = cfg.color_by
     if color_by not in GEOMETRY_COLOURINGS and not map_is_labelled(scene):
         color_by = "height"  # unlabelled scans made this map: there is no class to colour by
@@ -83,9 +88,8 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
         labels = (vertex_labels(result.vertices, color_by, scene, cfg.query_chunk_points)
                   if len(result.vertices) else np.zeros(0, np.uint8))
         colors = label_colors(labels)
-    conf = vertex_confidence(result.vertices, scene.map_points()[0], cfg.confidence_radius_m,
-                             cfg.confidence_full_points)
-    result, labels, colors, conf, n_low = _apply_confidence(result, labels, colors, conf, cfg)
+    if cfg.low_confidence == "mark" and cfg.min_confidence > 0:
+        colors = mark_colours(colors, conf, cfg.min_confidence)
     sm = SceneMesh(result, labels, grid, time.perf_counter() - t0, color_by=color_by,
                    confidence=conf, low_confidence_faces=n_low)
     if out_path is not None:
@@ -95,19 +99,17 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
     return sm
 
 
-def _apply_confidence(result: MeshResult, labels: np.ndarray, colors: np.ndarray,
-                      conf: np.ndarray, cfg: MeshConfig):
-    """Drop or mark the faces below ``cfg.min_confidence``; returns the mesh, labels, colours
-    and confidence that are kept, and how many faces were low."""
+def _drop_unconfident(result: MeshResult, conf: np.ndarray, cfg: MeshConfig):
+    """The mesh and confidences without the faces below ``cfg.min_confidence`` when
+    ``cfg.low_confidence`` is "drop" (all of them when it is "mark"), and how many faces were
+    below it."""
     if cfg.min_confidence <= 0 or len(result.faces) == 0:
-        return result, labels, colors, conf, 0
-    if cfg.low_confidence == "mark":
-        n_low = int(len(result.faces) - len(keep_confident(
-            result.vertices, result.faces, conf, cfg.min_confidence)[1]))
-        return result, labels, mark_colours(colors, conf, cfg.min_confidence), conf, n_low
+        return result, conf, 0
     v, f, used = keep_confident(result.vertices, result.faces, conf, cfg.min_confidence)
-    kept = replace(result, vertices=v, faces=f)
-    return kept, labels[used], colors[used], conf[used], int(len(result.faces) - len(f))
+    n_low = int(len(result.faces) - len(f))
+    if cfg.low_confidence == "mark":
+        return result, conf, n_low
+    return replace(result, vertices=v, faces=f), conf[used], n_low
 
 
 def summary_table(sm: SceneMesh):
