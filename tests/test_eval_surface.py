@@ -115,3 +115,34 @@ def test_gt_mesh_classes_are_read_and_bad_ones_are_one_sentence(tmp_path):
     v, f = _prediction()
     xyz, ids = _hit_points()
     assert surface_protocol(v, f, plain, xyz, ids, n=1000)["per_class"] is None
+
+
+def test_confidence_levels_score_only_the_faces_kept(capsys):
+    v, f = _prediction()
+    xyz, ids = _hit_points()
+    conf = np.array([1.0] * 4 + [0.0] * 4)  # the road sure, the building not
+    cfg = EvalConfig(num_sample_points=5000, surface_confidence_levels=(0.5,))
+    out = evaluate_map(v, f, xyz, ids, None, cfg, {}, "none", gt_mesh=_gt(), confidence=conf)
+    kept = out["surface"]["by_confidence"]["0.5"]
+    assert kept["face_share"] == 0.5
+    bt = kept["by_threshold"]
+    assert bt["0.05"]["precision"] == 1.0  # only the road, 3 cm off, is left
+    assert bt["0.05"]["recall"] == pytest.approx(100 / 300, abs=1e-12)
+    # The building's hits are now 2 m from any face: only the road's 120 stay within 0.2 m.
+    assert bt["0.2"]["recall"] == pytest.approx(120 / 300, abs=1e-12)
+    assert set(kept["per_class"]) == {"road", "building"}  # building hits, no building samples
+    print_results({"panomap": out}, "test")
+    assert "by vertex confidence" in capsys.readouterr().out
+
+
+def test_eval_refuses_a_broken_gt_mesh_in_one_sentence(viewer_run, tiny_city, tmp_path, capsys):
+    from panomap.cli import main
+
+    gt = tmp_path / "ground_truth"
+    gt.mkdir()
+    (gt / "points.ply").write_bytes((tiny_city / "ground_truth" / "points.ply").read_bytes())
+    (gt / "mesh.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 3\n")
+    with pytest.raises(SystemExit) as exc:
+        main(["eval", str(viewer_run), "--gt", str(gt)])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "mesh.ply" in err and "Traceback" not in err

@@ -108,6 +108,23 @@ def surface_class_table(results: dict[str, dict]) -> Table | None:
     return table
 
 
+def confidence_table(results: dict[str, dict]) -> Table | None:
+    """Protocol surface on the faces kept at each vertex-confidence level (``eval.
+    surface_confidence_levels``), None when no method was scored so."""
+    rows = [(n, lvl, v) for n, m in results.items()
+            for lvl, v in ((m.get("surface") or {}).get("by_confidence") or {}).items()]
+    if not rows:
+        return None
+    table = Table(title="surface protocol by vertex confidence (faces at or above the level)")
+    for col in ("method", "level", "faces (%)", "threshold", "P (%)", "R (%)", "F (%)"):
+        table.add_column(col, justify="right" if col != "method" else "left")
+    for name, level, v in rows:
+        for t, s in v["by_threshold"].items():
+            table.add_row(name, level, _pct(v["face_share"]), f"{t} m", _pct(s["precision"]),
+                          _pct(s["recall"]), _pct(s["fscore"]))
+    return table
+
+
 def per_class_table(results: dict[str, dict]) -> Table:
     """Per-class IoU (%) for each method."""
     names: list[str] = []
@@ -133,9 +150,9 @@ def print_results(results: dict[str, dict], title: str) -> None:
     con.print(prbonn_table(results))
     if any(m.get("surface") for m in results.values()):
         con.print(surface_table(results))
-        by_class = surface_class_table(results)
-        if by_class is not None:
-            con.print(by_class)
+        for extra in (surface_class_table(results), confidence_table(results)):
+            if extra is not None:
+                con.print(extra)
     notes = {m.get("surface_note") for m in results.values()} - {None}
     for note in sorted(notes):  # real data: one line, not an empty table
         con.print(f"{note}.")
