@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from panomap.mesh.colour import (
     map_is_labelled,
     vertex_labels,
 )
+from panomap.mesh.confidence import keep_confident, mark_colours, vertex_confidence
 from panomap.mesh.extract import MeshResult, extract_mesh
 from panomap.mesh.grid import Grid, scene_grid
 from panomap.mesh.mask import MapMask
@@ -34,6 +35,8 @@ class SceneMesh:
     path: Path | None = None
     file_bytes: int = 0
     color_by: str = "nearest"  # what coloured it: a labelled rule, or height / normal
+    confidence: np.ndarray | None = None  # (V,) per vertex, see panomap.mesh.confidence
+    low_confidence_faces: int = 0  # below cfg.min_confidence: dropped or marked
 
 
 def grid_for_scene(scene, cfg: MeshConfig) -> Grid:
@@ -70,6 +73,11 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
                           coarse_factor=cfg.coarse_factor, safety=cfg.refine_safety,
                           chunk=cfg.query_chunk_points, tile_cells=cfg.tile_cells,
                           progress=progress, mask=map_mask(scene, cfg))
+    conf = vertex_confidence(result.vertices, scene.map_points()[0], cfg.confidence_radius_m,
+                             cfg.confidence_full_points)
+    # Dropped faces go before colouring: the height colours span the kept mesh's z range, and
+    # no class query is spent on vertices that are not written.
+    result, conf, n_low = _drop_unconfident(result, conf, cfg)
     color_by = cfg.color_by
     if color_by not in GEOMETRY_COLOURINGS and not map_is_labelled(scene):
         color_by = "height"  # unlabelled scans made this map: there is no class to colour by
@@ -80,12 +88,28 @@ def mesh_scene(scene, cfg: MeshConfig, out_path: Path | None = None,
         labels = (vertex_labels(result.vertices, color_by, scene, cfg.query_chunk_points)
                   if len(result.vertices) else np.zeros(0, np.uint8))
         colors = label_colors(labels)
-    sm = SceneMesh(result, labels, grid, time.perf_counter() - t0, color_by=color_by)
+    if cfg.low_confidence == "mark" and cfg.min_confidence > 0:
+        colors = mark_colours(colors, conf, cfg.min_confidence)
+    sm = SceneMesh(result, labels, grid, time.perf_counter() - t0, color_by=color_by,
+                   confidence=conf, low_confidence_faces=n_low)
     if out_path is not None:
         sm.path = Path(out_path)
         sm.file_bytes = write_semantic_ply(sm.path, result.vertices, result.faces, colors,
-                                           labels)
+                                           labels, confidence=conf)
     return sm
+
+
+def _drop_unconfident(result: MeshResult, conf: np.ndarray, cfg: MeshConfig):
+    """The mesh and confidences without the faces below ``cfg.min_confidence`` when
+    ``cfg.low_confidence`` is "drop" (all of them when it is "mark"), and how many faces were
+    below it."""
+    if cfg.min_confidence <= 0 or len(result.faces) == 0:
+        return result, conf, 0
+    v, f, used = keep_confident(result.vertices, result.faces, conf, cfg.min_confidence)
+    n_low = int(len(result.faces) - len(f))
+    if cfg.low_confidence == "mark":
+        return result, conf, n_low
+    return replace(result, vertices=v, faces=f), conf[used], n_low
 
 
 def summary_table(sm: SceneMesh):
@@ -104,6 +128,7 @@ def summary_table(sm: SceneMesh):
         ("SDF queries", f"{sm.mesh.num_queries:,} ({sm.mesh.num_queries / g.num_nodes:.1%})"),
         ("CPU threads", f"{compute_threads()}"),
         ("coloured by", sm.color_by),
+        ("faces below the confidence threshold", f"{sm.low_confidence_faces:,}"),
         ("time (s)", f"{sm.seconds:.1f}"),
         ("file size (MB)", f"{sm.file_bytes / 1e6:.2f}"),
     ):
