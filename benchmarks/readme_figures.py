@@ -128,7 +128,9 @@ def main() -> None:
         run, command = check_run(args.out), "`panomap demo --out results/readme`"
     else:
         run, wall = check_run(args.run), None
-        command = f"`make demo` (run {run.name}), then `make docs RUN={args.run}`"
+        # The run's name, not its path: no machine's folders in the README.
+        command = (f"`make demo` (run {run.name}), then `make docs RUN=DEMO` "
+                   "(DEMO: that run's folder)")
     IMG.mkdir(parents=True, exist_ok=True)
     for name, target in (("panomap", "demo_small_panomap.png"),
                          ("panoptic", "demo_small_panoptic.png"),
