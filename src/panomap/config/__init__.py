@@ -21,12 +21,12 @@ from panomap.config.mapping import (
     DataConfig,
     LossConfig,
     ModelConfig,
-    OdometryConfig,
     SamplingConfig,
     SceneConfig,
     TilesConfig,
     TrainConfig,
 )
+from panomap.config.odometry import OdometryConfig
 from panomap.config.section import Section
 from panomap.config.stages import EvalConfig, InstanceConfig, MeshConfig, PriorConfig, SimConfig
 from panomap.config.tree import CONFIG_DIR, DEFAULT_PRESET, Config

@@ -1,4 +1,4 @@
-"""The sections that ``panomap map`` trains with: the data, the poses (odometry), the scene's
+"""The sections that ``panomap map`` trains with: the data, the scene's
 bounds, the model, what an iteration samples, the losses, the training loop and the tiles.
 
 Each section belongs to one concern; the owning package documents what its fields do.
@@ -36,22 +36,6 @@ class DataConfig(Section):
     max_range_m: float = Field(80.0, gt=0.0, description="Drop returns farther than this.")
     remove_dynamic: bool = Field(True, description="Drop outliers (raw 1) and moving classes.")
     max_scans: int | None = Field(None, ge=1, description="Use only the first N scans.")
-
-
-class OdometryConfig(Section):
-    """``map --odometry kiss-icp``: poses estimated from the scans (see panomap.odometry)."""
-
-    min_range_m: float = Field(1.5, ge=0.0, description="KISS-ICP ignores closer returns.")
-    max_range_m: float = Field(80.0, gt=0.0, description="KISS-ICP ignores farther returns.")
-    voxel_size_m: float | None = Field(
-        None, gt=0.0, description="KISS-ICP's map voxel; None = max_range_m / 100, as it does.")
-    deskew: bool = Field(False, description="Motion-compensate with per-point times (needs "
-                         "them; simulated and KITTI scans are already deskewed).")
-    max_correction_m: float = Field(
-        2.0, gt=0.0, description="A scan whose ICP result moves further than this from the "
-        "constant-velocity guess did not converge.")
-    max_correction_deg: float = Field(20.0, gt=0.0, description="The same, in rotation.")
-    min_points: int = Field(100, ge=1, description="Fewer returns in range: cannot register.")
 
 
 class SceneConfig(Section):

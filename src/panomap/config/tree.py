@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import Field
 
 from panomap.config import mapping as m
+from panomap.config.odometry import OdometryConfig
 from panomap.config import stages as st
 from panomap.config.section import Section
 
@@ -30,5 +31,5 @@ class Config(Section):
     instance: st.InstanceConfig = Field(default_factory=st.InstanceConfig)
     prior: st.PriorConfig = Field(default_factory=st.PriorConfig)
     sim: st.SimConfig = Field(default_factory=st.SimConfig)
-    odometry: m.OdometryConfig = Field(default_factory=m.OdometryConfig)
+    odometry: OdometryConfig = Field(default_factory=OdometryConfig)
     tiles: m.TilesConfig = Field(default_factory=m.TilesConfig)
