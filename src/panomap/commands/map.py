@@ -134,10 +134,35 @@ def _print_summary(run_dir: Path, s: dict) -> None:
         *([("live view", "{refreshes} refreshes, {viewer_s:.1f} s = {share:.1%} of training "
                              "time".format(**s["viewer"]))] if "viewer" in s else []),
         ("last loss terms", " ".join(f"{k}={v:.3g}" for k, v in s["loss_terms"].items())),
+        *_odometry_rows(s.get("odometry")),
+        *([("what this run lacks", "; ".join(s["lacks"]))] if s.get("lacks") else []),
     ]
     for k, v in rows:
         table.add_row(k, v)
     Console().print(table)
+
+
+def _odometry_rows(odo: dict | None) -> list[tuple[str, str]]:
+    """The estimated poses' lines: travel and residual, the error against a reference
+    trajectory when the data have one, and the warnings naming scans (RUN/odometry_quality.json
+    holds every one)."""
+    if odo is None:
+        return []
+    from panomap.run.notes import MAX_LISTED_WARNINGS
+
+    res = odo.get("residual_median_m")
+    rows = [("poses", f"{odo['method']}: {odo['scans']} scans, {odo['travel_m']:.2f} m travelled"
+                      + (f", median residual {res:.3f} m" if res is not None else ""))]
+    if odo.get("ate_rmse_m") is not None:
+        rows.append(("pose error vs the data's poses",
+                     f"ATE {odo['ate_rmse_m']:.3f} m (SE(3)-aligned), RPE "
+                     f"{odo['rpe_translation_rmse_m']:.3f} m / "
+                     f"{odo['rpe_rotation_rmse_deg']:.3f} deg per scan"))
+    warned = odo.get("warnings", [])
+    shown = warned[:MAX_LISTED_WARNINGS]
+    more = f" (+{len(warned) - len(shown)} more)" if len(warned) > len(shown) else ""
+    rows.append(("odometry warnings", "\n".join(shown) + more if warned else "none"))
+    return rows
 
 
 def register(app: typer.Typer) -> None:

@@ -25,7 +25,7 @@ class OdometryConfig(Section):
     max_correction_deg: float = Field(20.0, gt=0.0, description="The same, in rotation.")
     min_points: int = Field(100, ge=1, description="Fewer returns in range: cannot register.")
     ground: Literal["keep", "thin", "remove"] = Field(
-        "keep", description="The ground in the points ICP aligns: as KISS-ICP has it, thinned "
+        "thin", description="The ground in the points ICP aligns: as KISS-ICP has it, thinned "
         "to ground_keep_fraction, or removed (from the local map too).")
     ground_keep_fraction: float = Field(0.1, ge=0.0, le=1.0,
                                         description="ground = thin keeps this share of it.")

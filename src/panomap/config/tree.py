@@ -7,8 +7,8 @@ from pathlib import Path
 from pydantic import Field
 
 from panomap.config import mapping as m
-from panomap.config.odometry import OdometryConfig
 from panomap.config import stages as st
+from panomap.config.odometry import OdometryConfig
 from panomap.config.section import Section
 
 CONFIG_DIR = Path(__file__).parent.parent / "configs"  # the presets, beside this package

@@ -1,4 +1,4 @@
-"""How far estimated poses are from the truth: ATE after a rigid alignment, and drift.
+"""How far estimated poses are from the truth: ATE after a rigid alignment, RPE, and drift.
 
 ATE is the RMSE of the positions after the SE(3) Umeyama alignment that best fits them to the
 truth (no scale: LiDAR odometry has metric scale). Drift is KITTI's relative error: over every
@@ -70,3 +70,36 @@ def pose_errors(est: np.ndarray, gt: np.ndarray, lengths_m=(10.0, 25.0, 50.0)) -
         "end_point_drift_pct": 100.0 * end_m / length if length > 0 else None,
         "relative": [relative_errors(est, gt, L) for L in lengths_m],
     }
+
+
+def rpe(est: np.ndarray, gt: np.ndarray, delta: int = 1) -> dict:
+    """evo's RPE (``evo_rpe``'s defaults: ``delta`` frames, pairs (0, d), (d, 2d), ...): for each
+    pair the error E = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j) of the estimate P against the truth Q; the
+    RMSE of its translation (m) and of its rotation angle (deg). No alignment: a rigid one
+    leaves relative motions unchanged."""
+    est, gt = np.asarray(est, np.float64), np.asarray(gt, np.float64)
+    ids = np.arange(0, len(gt), delta)
+    if len(ids) < 2:
+        return {"delta_frames": delta, "pairs": 0, "translation_rmse_m": None,
+                "rotation_rmse_deg": None}
+    i, j = ids[:-1], ids[1:]
+    d_gt = np.linalg.inv(gt[i]) @ gt[j]
+    d_est = np.linalg.inv(est[i]) @ est[j]
+    e = np.linalg.inv(d_gt) @ d_est
+    t = np.linalg.norm(e[:, :3, 3], axis=1)
+    r = np.degrees(np.linalg.norm(Rotation.from_matrix(e[:, :3, :3]).as_rotvec(), axis=1))
+    return {"delta_frames": delta, "pairs": len(i),
+            "translation_rmse_m": float(np.sqrt(np.mean(t ** 2))),
+            "rotation_rmse_deg": float(np.sqrt(np.mean(r ** 2)))}
+
+
+def reference_errors(est: np.ndarray, gt: np.ndarray) -> dict:
+    """What a run reports against a reference trajectory, with evo's conventions: APE (ATE)
+    after an SE(3) Umeyama alignment of the positions (``evo_ape --align``), RPE over one frame
+    (``evo_rpe``), and the alignment itself (reference from estimate, 4x4 row-major), which
+    ``eval`` applies to score the map in the reference's frame."""
+    est, gt = np.asarray(est, np.float64), np.asarray(gt, np.float64)
+    align = umeyama_se3(est[:, :3, 3], gt[:, :3, 3])
+    return {"scans": len(gt), "ate_rmse_m": ate_rmse_m(est, gt), "rpe": rpe(est, gt),
+            "alignment": "SE(3) Umeyama on the positions, no scale (evo_ape --align)",
+            "reference_from_estimate": align.tolist()}

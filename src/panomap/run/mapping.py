@@ -93,6 +93,7 @@ def _map_tiles(cls, data, out, config, sequence, dataloader, resume, overwrite, 
 def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overwrite, force,
              odometry, device, progress, callbacks) -> tuple[Run, dict]:
     from panomap.io import open_dataset
+    from panomap.run.notes import notes
     from panomap.run.refusal import locked_run_folder
 
     if resume and odometry is None:
@@ -120,9 +121,9 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         made = tuple(callbacks(run) if callable(callbacks) else callbacks)
         summary = run.train(dataset, device=device, resume=resume, force=force,
                             progress=progress, callbacks=made)
-        # A callback with a report of its own (the live view's) adds it to the summary.
+        # A callback with a report of its own (the live view's) adds it to the summary, and
+        # so do the poses' quality and what the run lacks (panomap.run.notes).
         reports = {c.summary_name: c.summary() for c in made if hasattr(c, "summary_name")}
-        if reports:
-            summary |= reports
-            run.write_json(run.map_summary, summary)
+        summary |= reports | notes(run, dataset)
+        run.write_json(run.map_summary, summary)
     return run, summary

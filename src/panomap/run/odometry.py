@@ -1,10 +1,11 @@
 """``map --odometry kiss-icp``: estimate the poses into the run folder, then map with them.
 
-The trajectory goes to RUN/poses_kitti.txt and RUN/poses_tum.txt, and the map is trained on the
-poses as read back from RUN/poses_kitti.txt, which is what every later stage reads (run.json
-records ``"poses": "kiss-icp"``; see :meth:`panomap.run.Run.dataset`). A resumed run whose folder
-already holds the trajectory reuses it, so resuming never re-estimates (and so never
-moves) the poses the checkpoint was trained on. When the data carry poses of their own, the
+The trajectory goes to RUN/poses_kitti.txt and RUN/poses_tum.txt, its per-scan quality,
+warnings and (when the data carry poses) ATE / RPE to RUN/odometry_quality.json, and the map is
+trained on the poses as read back from RUN/poses_kitti.txt, which is what every later stage
+reads (run.json records ``"poses": "kiss-icp"``; see :meth:`panomap.run.Run.dataset`). A resumed
+run whose folder already holds the trajectory reuses it, so resuming never re-estimates (and so
+never moves) the poses the checkpoint was trained on. When the data carry poses of their own, the
 estimate starts at their first pose (KISS-ICP's own first pose is the identity), which puts the
 map in the data's world frame and lets it be scored against that frame's ground truth.
 
@@ -22,6 +23,8 @@ from panomap.errors import ConfigError, DataError, PanomapError
 from panomap.io import open_dataset
 from panomap.io.poses import orthonormal_poses, read_kitti_poses, write_kitti_poses, write_tum_poses
 from panomap.odometry.kiss import SCAN_PERIOD_S, estimate_poses
+from panomap.odometry.metrics import reference_errors
+from panomap.odometry.quality import quality_report
 from panomap.odometry.scans import PosedScans
 
 if TYPE_CHECKING:
@@ -50,14 +53,25 @@ def read_trajectory(folder: RunFolder) -> np.ndarray:
     return orthonormal_poses(read_kitti_poses(path), path)[0]
 
 
-def first_pose(data: Path, sequence: str, dataloader: str | None, options: dict) -> np.ndarray:
-    """The data's own first pose, or the identity when they have none."""
-    from panomap.io import open_dataset
-
+def reference_poses(data: Path, sequence: str = "00", dataloader: str | None = None,
+                    options: dict | None = None) -> np.ndarray | None:
+    """The data's own poses (a reference trajectory: the simulator's, a dataset's poses.txt),
+    or None when they have none."""
     try:
-        return open_dataset(data, sequence=sequence, dataloader=dataloader, **options).poses[0]
+        return open_dataset(data, sequence=sequence, dataloader=dataloader,
+                            **(options or {})).poses
     except PanomapError:  # no poses (the usual case here): the unposed reader says what is wrong
-        return np.eye(4)
+        return None
+
+
+def quality_and_reference(steps: list, cfg, poses: np.ndarray,
+                          reference: np.ndarray | None) -> dict:
+    """RUN/odometry_quality.json: the per-scan quality, its warnings and, when the data carry a
+    reference trajectory, ATE and RPE against it (evo's conventions)."""
+    report = {"method": "kiss-icp", **quality_report(steps, cfg.odometry)}
+    if reference is not None and len(reference) >= len(poses):
+        report["reference"] = reference_errors(poses, reference[: len(poses)])
+    return report
 
 
 def odometry_dataset(folder: RunFolder, data: Path, method: str = "kiss-icp",
@@ -79,8 +93,12 @@ def odometry_dataset(folder: RunFolder, data: Path, method: str = "kiss-icp",
             raise DataError(f"{folder.poses_kitti}: holds {len(poses)} poses for the {count} "
                             "scans mapped; remove it to estimate them again.")
         return PosedScans(scans, poses)
-    anchor = first_pose(Path(data), sequence, dataloader, options)
-    poses = anchor @ estimate_poses(scans, cfg.odometry, count, progress)
+    reference = reference_poses(Path(data), sequence, dataloader, options)
+    anchor = reference[0] if reference is not None else np.eye(4)
+    steps: list = []
+    poses = anchor @ estimate_poses(scans, cfg.odometry, count, progress, quality=steps)
     write_trajectory(folder, poses, getattr(scans, "times", None))
+    folder.write_json(folder.odometry_quality,
+                      quality_and_reference(steps, cfg, poses, reference))
     # The poses as the file holds them (10 digits), the very bits later stages will read.
     return PosedScans(scans, read_trajectory(folder))
