@@ -33,9 +33,13 @@ def eval_command(
     cfg = options.resolve(config, sets, run.config)
     if threshold_m is not None:  # validated: a copy with update= would take -1 m
         cfg = with_overrides(cfg, "--threshold-m", eval={"threshold_m": threshold_m})
-    with Console().status(f"evaluating {run.mesh_path} against the ground truth"):
-        out = run.evaluate(gt, cfg.eval, device=device)
+    out = run.evaluate(gt, cfg.eval, device=device, progress=True)
     print_results({"panomap": out}, f"eval {run.root}")
+    if "alignment" in out:
+        Console().print(f"poses from {run.odometry}: the map was scored in the ground truth's "
+                        f"frame after aligning its trajectory to the data's poses "
+                        f"({out['alignment']['how']}; trajectory ATE "
+                        f"{out['alignment']['trajectory_ate_rmse_m']:.3f} m).")
     from panomap.eval.scene import UNLABELLED
 
     if out["semantic"].get("label_source") == UNLABELLED:

@@ -43,25 +43,40 @@ def nearest_map_point_miou(scene, gt_xyz: np.ndarray, gt_ids: np.ndarray,
 
 
 def evaluate_scene(scene, model_file: Path, mesh_path: Path, gt_dir: Path,
-                   eval_cfg: EvalConfig) -> dict:
+                   eval_cfg: EvalConfig, gt_from_map: np.ndarray | None = None,
+                   progress: bool = False) -> dict:
     """Both reconstruction protocols on ``mesh_path``, mIoU of the semantic head and of the
-    nearest map point, and the map's memory."""
+    nearest map point, and the map's memory. ``gt_from_map`` (4x4), when the map's frame is not
+    the ground truth's (poses from odometry), takes map points into the ground truth's frame:
+    the ground truth is moved by its inverse instead, so the mesh, the head and the replay
+    points are all scored where they are (distances do not change under a rigid motion)."""
+    from tqdm import tqdm
+
     from panomap.mesh.colour import map_is_labelled
     from panomap.mesh.ply import read_semantic_ply
 
     t0 = time.perf_counter()
+    bar = tqdm(total=3, desc="eval", unit="stage", disable=not progress)
     mesh = read_semantic_ply(mesh_path)
     gt_xyz, gt_ids = load_gt_points(gt_dir)
+    if gt_from_map is not None:
+        back = np.linalg.inv(np.asarray(gt_from_map, np.float64))
+        gt_xyz = (gt_xyz @ back[:3, :3].T + back[:3, 3]).astype(gt_xyz.dtype)
+    bar.update()
     if not map_is_labelled(scene):  # unlabelled scans made it: score the geometry only
         out = evaluate_map(mesh["vertices"], mesh["faces"], gt_xyz, gt_ids, None, eval_cfg,
                            panomap_memory(scene, model_file), UNLABELLED)
+        bar.update()
         out["semantic_nearest_map_point"] = {"miou": None, "label_source": UNLABELLED}
     else:
         out = evaluate_map(mesh["vertices"], mesh["faces"], gt_xyz, gt_ids, scene.semantics,
                            eval_cfg, panomap_memory(scene, model_file),
                            "semantic head at the GT points")
+        bar.update()
         out["semantic_nearest_map_point"] = nearest_map_point_miou(scene, gt_xyz, gt_ids,
                                                                    eval_cfg)
+    bar.update()
+    bar.close()
     out["method"] = "panomap"
     out["eval_seconds"] = time.perf_counter() - t0
     return out

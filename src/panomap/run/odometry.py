@@ -102,3 +102,29 @@ def odometry_dataset(folder: RunFolder, data: Path, method: str = "kiss-icp",
                       quality_and_reference(steps, cfg, poses, reference))
     # The poses as the file holds them (10 digits), the very bits later stages will read.
     return PosedScans(scans, read_trajectory(folder))
+
+
+def map_alignment(folder: RunFolder) -> dict | None:
+    """How ``eval`` puts a map made on estimated poses into the ground truth's frame: the SE(3)
+    Umeyama fit of the trajectory to the data's own poses (RUN/odometry_quality.json, or the
+    data read again for a run from before that file). None for a map on the data's poses.
+    Refused in one sentence where there is no reference trajectory: the scores would compare
+    two frames (a map from the first scan's frame against a world-frame ground truth)."""
+    if folder.odometry is None:
+        return None
+    q = folder.read_json(folder.odometry_quality) if folder.odometry_quality.is_file() else {}
+    ref = q.get("reference") if isinstance(q, dict) else None
+    if ref is None and folder.data_path is not None:
+        info = folder._data_info()
+        gt = reference_poses(folder.data_path, info.get("sequence") or "00",
+                             info.get("dataloader"), info.get("options", {}))
+        est = read_trajectory(folder)
+        ref = reference_errors(est, gt[: len(est)]) if gt is not None and len(gt) >= len(
+            est) else None
+    if ref is None:
+        raise DataError(f"{folder.root}: its map was made on poses from {folder.odometry} and "
+                        "its data carry no reference trajectory to align them to, so it cannot "
+                        "be scored in the ground truth's frame; map scans that come with poses "
+                        "(--odometry only aligns to them) to evaluate odometry.")
+    return {"gt_from_map": np.asarray(ref["reference_from_estimate"], np.float64),
+            "how": ref["alignment"], "ate_rmse_m": ref["ate_rmse_m"]}

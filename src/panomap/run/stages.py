@@ -144,10 +144,14 @@ class Run(RunFolder):
 
     @locked
     def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
-                 device: str | None = None) -> dict:
-        """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json."""
+                 device: str | None = None, progress: bool = False) -> dict:
+        """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json. A map made
+        on estimated poses is scored after aligning its trajectory to the data's poses
+        (``out["alignment"]``), and refused when the data have none."""
         from panomap.eval.scene import evaluate_scene
+        from panomap.run.odometry import map_alignment
 
+        align = map_alignment(self)  # first: a map that cannot be aligned is never scored
         self.require_model()
         if not self.mesh_path.is_file():
             raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
@@ -155,7 +159,12 @@ class Run(RunFolder):
         cfg = eval_cfg if eval_cfg is not None else self.config.eval
         self.use_threads()
         out = evaluate_scene(self.scene_map(device), self.scene_model, self.mesh_path,
-                             self.ground_truth(gt), cfg)
+                             self.ground_truth(gt), cfg,
+                             gt_from_map=align["gt_from_map"] if align else None,
+                             progress=progress)
+        if align is not None:
+            out["alignment"] = {"how": align["how"], "trajectory_ate_rmse_m": align["ate_rmse_m"],
+                                "gt_from_map": align["gt_from_map"].tolist()}
         self.write_json(self.metrics, out)
         return out
 
