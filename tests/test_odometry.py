@@ -66,9 +66,10 @@ def test_kiss_icp_tracks_the_true_trajectory(unposed, tiny_city):
     scans = open_dataset(unposed, require_poses=False)
     est = estimate_poses(scans, Config().odometry, progress=False)
     err = pose_errors(est, gt)
-    # The car drives 6 m; poses left at the start would be metres off.
+    # The car drives 6 m; poses left at the start would be metres off, and KISS-ICP without
+    # the ground thinned is 0.17 m off (its first steps lock short: test_odometry_quality.py).
     assert err["trajectory_m"] > 5.0
-    assert err["ate_rmse_m"] < 0.3
+    assert err["ate_rmse_m"] < 0.05
     assert err["end_point_error_m"] < 0.15
 
 
