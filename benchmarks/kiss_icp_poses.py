@@ -5,7 +5,8 @@
 
 SIM is a `panomap simulate` folder (e.g. `--preset small`). Maps SIM twice with the same config
 and seed, once on its true poses and once with `--odometry kiss-icp` (the estimate starts at the
-true first pose, so both maps live in the ground truth's frame), meshes and evaluates both, and
+true first pose, and eval scores that map after the trajectory's SE(3) alignment to the truth,
+as `panomap eval` does), meshes and evaluates both, and
 writes OUT/kiss_icp_poses.json: ATE and drift of the KISS-ICP trajectory, and F@0.1 m (PRBonn
 protocol) and F@0.5 m (paper protocol) of both maps. Finished stages are kept, so a rerun resumes
 (the KISS-ICP trajectory too). ``--poses-only`` stops after the trajectory and its errors.
@@ -29,7 +30,9 @@ def build(run_root: Path, sim: Path, cfg, odometry: bool) -> tuple:
     seconds = {}
     if run is None:
         # overwrite: a folder may hold the trajectory of a --poses-only run, which is reused.
-        run = Run.create(run_root, cfg, sim, overwrite=True)
+        # poses="kiss-icp": eval then scores the map after aligning its trajectory to the truth
+        run = Run.create(run_root, cfg, sim, overwrite=True,
+                         poses="kiss-icp" if odometry else "data")
         t0 = time.perf_counter()
         data = (odometry_dataset(run, sim, progress=False, reuse=True)
                 if odometry else open_dataset(sim))
