@@ -25,7 +25,7 @@ def build(run_root: Path, sim: Path, cfg, odometry: bool) -> tuple:
     from panomap.run import Run
     from panomap.run.odometry import odometry_dataset
 
-    run = Run.open(run_root)
+    run = Run(run_root)  # not Run.open: the first time, the folder does not exist yet
     run = run if run.scene_model.is_file() else None
     seconds = {}
     if run is None:
