@@ -20,7 +20,7 @@ from panomap.io import open_dataset
 from panomap.odometry.ground import ground_mask, thin
 from panomap.odometry.kiss import estimate_poses
 from panomap.odometry.metrics import reference_errors, rpe
-from panomap.odometry.quality import StepQuality, warnings
+from panomap.odometry.quality import StepQuality, quality_report, warnings
 from panomap.run import Run, RunFolder
 from panomap.run.odometry import map_alignment, read_trajectory
 
@@ -81,6 +81,7 @@ def test_warnings_name_a_stall_a_jump_and_a_residual_outlier():
     assert any(w.startswith("scan 5:") and "jump" in w for w in said)
     assert any(w.startswith("scan 6: residual") for w in said)
     assert not any(w.startswith(("scan 1:", "scan 2:", "scan 7:")) for w in said)
+    assert quality_report(steps, cfg)["flagged_scans"] == [3, 5, 6]
     # A car standing still is no fault, and neither is a stop after driving slowly.
     parked = [_step(0, 0, 0, float("nan"))] + [_step(i, 0.01, 0.01) for i in range(1, 6)]
     assert warnings(parked, cfg) == []
@@ -125,6 +126,7 @@ def test_map_reports_the_poses_and_eval_aligns_them(tiny_city, quick_yaml, tmp_p
     quality = json.loads((run / "odometry_quality.json").read_text())
     assert [s["scan"] for s in quality["steps"]] == [0, 1, 2]
     assert quality["reference"]["ate_rmse_m"] < 0.1 and quality["warnings"] == []
+    assert (run / "odometry.png").stat().st_size > 10_000  # the trajectory beside the truth
     summary = json.loads((run / "map_summary.json").read_text())
     assert summary["odometry"]["ate_rmse_m"] == quality["reference"]["ate_rmse_m"]
     assert summary["lacks"] == ["poses from KISS-ICP, not refined against the map"]

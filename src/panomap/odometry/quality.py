@@ -46,6 +46,11 @@ class StepQuality:
 
 def warnings(steps: list[StepQuality], cfg: OdometryConfig) -> list[str]:
     """One sentence per suspicious scan, naming it: a stall, a jump, a residual outlier."""
+    return [text for _, text in flagged(steps, cfg)]
+
+
+def flagged(steps: list[StepQuality], cfg: OdometryConfig) -> list[tuple[int, str]]:
+    """The warnings as (scan, sentence) pairs."""
     out = []
     for s in steps[1:]:
         # The first step has no model (zero velocity): judge it against the next one instead.
@@ -53,19 +58,21 @@ def warnings(steps: list[StepQuality], cfg: OdometryConfig) -> list[str]:
         if max(model, s.step_m) < cfg.min_motion_m:
             continue
         if s.step_m < cfg.stall_ratio * model:
-            out.append(f"scan {s.scan}: moved {s.step_m:.3f} m where the motion model says "
-                       f"{model:.3f} m (a stall: the registration may have locked).")
+            out.append((s.scan, f"scan {s.scan}: moved {s.step_m:.3f} m where the motion model "
+                                f"says {model:.3f} m (a stall: the registration may have "
+                                "locked)."))
         elif model >= cfg.min_motion_m and s.step_m > cfg.jump_ratio * model:
-            out.append(f"scan {s.scan}: moved {s.step_m:.3f} m where the motion model says "
-                       f"{model:.3f} m (a jump).")
+            out.append((s.scan, f"scan {s.scan}: moved {s.step_m:.3f} m where the motion model "
+                                f"says {model:.3f} m (a jump)."))
     res = np.array([s.residual_m for s in steps[1:]], float)
     ok = res[np.isfinite(res)]
     if len(ok) >= 3:
         median = float(np.median(ok))
         for s in steps[1:]:
             if np.isfinite(s.residual_m) and s.residual_m > cfg.residual_outlier * median:
-                out.append(f"scan {s.scan}: residual {s.residual_m:.3f} m, "
-                           f"{s.residual_m / median:.1f} times the run's median {median:.3f} m.")
+                out.append((s.scan, f"scan {s.scan}: residual {s.residual_m:.3f} m, "
+                                    f"{s.residual_m / median:.1f} times the run's median "
+                                    f"{median:.3f} m."))
     return out
 
 
@@ -74,12 +81,14 @@ def quality_report(steps: list[StepQuality], cfg: OdometryConfig) -> dict:
     res = np.array([s.residual_m for s in steps[1:]], float)
     ok = res[np.isfinite(res)]
     fit = np.array([s.fitness for s in steps[1:]], float)
+    warned = flagged(steps, cfg)
     return {
         "scans": len(steps),
         "travel_m": float(sum(s.step_m for s in steps[1:])),
         "residual_median_m": float(np.median(ok)) if len(ok) else None,
         "residual_max_m": float(ok.max()) if len(ok) else None,
         "fitness_min": float(fit.min()) if len(fit) else None,
-        "warnings": warnings(steps, cfg),
+        "warnings": [text for _, text in warned],
+        "flagged_scans": sorted({scan for scan, _ in warned}),
         "steps": [s.record() for s in steps],
     }

@@ -7,7 +7,8 @@ This is the one place that names the files of a run folder::
                              poses the map used ("poses": "data", or "kiss-icp"), version
     RUN/poses_kitti.txt, poses_tum.txt   the estimated trajectory (map --odometry kiss-icp), which
                              every later stage (instances, the viewer, tsdf) then uses too
-    RUN/odometry_quality.json    per-scan registration quality, warnings, ATE/RPE if a reference
+    RUN/odometry_quality.json, odometry.png   per-scan registration quality, warnings, ATE/RPE
+                             against a reference trajectory if the data have one; its plot
     RUN/checkpoint.safetensors     the resumable training state (safetensors + JSON, no pickle)
     RUN/scene_model.safetensors    the trained scene map (Run.scene_map, panomap.tiles.load_map)
     RUN/.panomap.lock        the PID of the process writing the run (panomap.runlock)
@@ -67,6 +68,7 @@ class RunFolder:
         self.poses_kitti = self.root / "poses_kitti.txt"  # --odometry: the poses the map used
         self.poses_tum = self.root / "poses_tum.txt"
         self.odometry_quality = self.root / "odometry_quality.json"
+        self.odometry_png = self.root / "odometry.png"
         self.demo_json = self.root / "demo.json"
         self.sim_data = self.root / "data"  # where `panomap demo` simulates its city
         self.tiles_index = self.root / "tiles.json"  # a tiled map (panomap.tiles) instead
@@ -149,7 +151,7 @@ class RunFolder:
         for p in (self.checkpoint, self.scene_model, self.map_summary, self.metrics,
                   self.demo_json, self.run_json, self.loss_json, self.loss_png,
                   self.tiles_index, self.poses_kitti, self.poses_tum,
-                  self.odometry_quality):
+                  self.odometry_quality, self.odometry_png):
             p.unlink(missing_ok=True)
         for d in (self.root / "mesh", self.instances_dir, self.root / "tsdf", self.tiles_dir):
             shutil.rmtree(d, ignore_errors=True)

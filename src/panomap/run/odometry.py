@@ -1,7 +1,8 @@
 """``map --odometry kiss-icp``: estimate the poses into the run folder, then map with them.
 
 The trajectory goes to RUN/poses_kitti.txt and RUN/poses_tum.txt, its per-scan quality,
-warnings and (when the data carry poses) ATE / RPE to RUN/odometry_quality.json, and the map is
+warnings and (when the data carry poses) ATE / RPE to RUN/odometry_quality.json and its plot to
+RUN/odometry.png, and the map is
 trained on the poses as read back from RUN/poses_kitti.txt, which is what every later stage
 reads (run.json records ``"poses": "kiss-icp"``; see :meth:`panomap.run.Run.dataset`). A resumed
 run whose folder already holds the trajectory reuses it, so resuming never re-estimates (and so
@@ -26,6 +27,7 @@ from panomap.odometry.kiss import SCAN_PERIOD_S, estimate_poses
 from panomap.odometry.metrics import reference_errors
 from panomap.odometry.quality import quality_report
 from panomap.odometry.scans import PosedScans
+from panomap.viz.trajectory import plot_trajectory
 
 if TYPE_CHECKING:
     from panomap.run.folder import RunFolder
@@ -98,8 +100,14 @@ def odometry_dataset(folder: RunFolder, data: Path, method: str = "kiss-icp",
     steps: list = []
     poses = anchor @ estimate_poses(scans, cfg.odometry, count, progress, quality=steps)
     write_trajectory(folder, poses, getattr(scans, "times", None))
-    folder.write_json(folder.odometry_quality,
-                      quality_and_reference(steps, cfg, poses, reference))
+    report = quality_and_reference(steps, cfg, poses, reference)
+    folder.write_json(folder.odometry_quality, report)
+    ref = report.get("reference")
+    plot_trajectory(poses, folder.odometry_png,
+                    reference[: len(poses)] if ref is not None else None,
+                    ref["reference_from_estimate"] if ref is not None else None,
+                    tuple(report["flagged_scans"]),
+                    f"{method}: {folder.root.name}")
     # The poses as the file holds them (10 digits), the very bits later stages will read.
     return PosedScans(scans, read_trajectory(folder))
 
