@@ -36,6 +36,17 @@ class DataConfig(Section):
     max_range_m: float = Field(80.0, gt=0.0, description="Drop returns farther than this.")
     remove_dynamic: bool = Field(True, description="Drop outliers (raw 1) and moving classes.")
     max_scans: int | None = Field(None, ge=1, description="Use only the first N scans.")
+    # Without labels, moving objects are found by the rays of other scans (panomap.dynamic).
+    free_space_removal: bool = Field(True, description="Unlabelled scans: drop returns that "
+                                     "nearby scans see through (moving objects).")
+    free_space_window: int = Field(9, ge=1, description="Scans before and after that vote.")
+    free_space_votes: int = Field(1, ge=1, description="Votes that make a return moving.")
+    free_space_margin_m: float = Field(0.5, ge=0.0, description="Seen through: a ray reaches "
+                                       "this much beyond the return, plus the ratio below.")
+    free_space_margin_ratio: float = Field(0.05, ge=0.0, description="... of its range.")
+    free_space_pixel_deg: float = Field(0.5, gt=0.0, description="Range-image pixel.")
+    free_space_max_range_m: float = Field(50.0, gt=0.0,
+                                          description="Farther returns are not tested.")
 
 
 class SceneConfig(Section):

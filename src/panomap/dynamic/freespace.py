@@ -22,13 +22,22 @@ from scipy.ndimage import minimum_filter
 
 @dataclass(frozen=True)
 class FreeSpaceTest:
-    az_deg: float = 0.5
-    el_deg: float = 0.5
-    margin_m: float = 0.5
-    margin_ratio: float = 0.05
-    window: int = 5
-    min_votes: int = 2
-    max_range_m: float = 50.0
+    """The test's settings (``data.free_space_*`` in the config, which holds the defaults)."""
+
+    az_deg: float
+    el_deg: float
+    margin_m: float
+    margin_ratio: float
+    window: int
+    min_votes: int
+    max_range_m: float
+
+    @classmethod
+    def from_config(cls, data) -> FreeSpaceTest:
+        """From a :class:`panomap.config.DataConfig`."""
+        return cls(data.free_space_pixel_deg, data.free_space_pixel_deg,
+                   data.free_space_margin_m, data.free_space_margin_ratio,
+                   data.free_space_window, data.free_space_votes, data.free_space_max_range_m)
 
     def shape(self) -> tuple[int, int]:
         return int(np.ceil(360.0 / self.az_deg)), int(np.ceil(180.0 / self.el_deg))
@@ -50,25 +59,32 @@ class FreeSpaceTest:
         return minimum_filter(img, size=3, mode="wrap")
 
 
+def moving_mask(pts: np.ndarray, pose: np.ndarray, others: list[tuple[np.ndarray, np.ndarray]],
+                test: FreeSpaceTest) -> np.ndarray:
+    """(N,) bool: the returns of ``pts`` (sensor frame, posed by ``pose``) that enough of
+    ``others`` (each a world-from-sensor pose and its :meth:`FreeSpaceTest.range_image`) see
+    through."""
+    world = pts.astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]
+    votes = np.zeros(len(pts), np.int32)
+    for other_pose, image in others:
+        inv = np.linalg.inv(other_pose)
+        r, a, e = test.pixels(world @ inv[:3, :3].T + inv[:3, 3])
+        seen = image[a, e]
+        votes += (np.isfinite(seen) & (r < test.max_range_m)
+                  & (seen > r + test.margin_m + test.margin_ratio * r))
+    return votes >= test.min_votes
+
+
 def moving_masks(points: list[np.ndarray], poses: np.ndarray,
-                 test: FreeSpaceTest = FreeSpaceTest()) -> list[np.ndarray]:
-    """One (N_i,) bool mask per scan: its returns on moving objects. ``points`` are the scans
-    in their sensor frames, ``poses`` (N, 4, 4) world from sensor."""
+                 test: FreeSpaceTest) -> list[np.ndarray]:
+    """One (N_i,) bool mask per scan: its returns on moving objects, tested against the
+    ``test.window`` scans on each side. ``points`` are the scans in their sensor frames,
+    ``poses`` (N, 4, 4) world from sensor."""
     poses = np.asarray(poses, np.float64)
     images = [test.range_image(p.astype(np.float64)) for p in points]
     out = []
     for i, pts in enumerate(points):
-        world = pts.astype(np.float64) @ poses[i, :3, :3].T + poses[i, :3, 3]
-        votes = np.zeros(len(pts), np.int32)
         lo, hi = max(0, i - test.window), min(len(points), i + test.window + 1)
-        for j in range(lo, hi):
-            if j == i:
-                continue
-            inv = np.linalg.inv(poses[j])
-            local = world @ inv[:3, :3].T + inv[:3, 3]
-            r, a, e = test.pixels(local)
-            seen = images[j][a, e]
-            votes += (np.isfinite(seen) & (r < test.max_range_m)
-                      & (seen > r + test.margin_m + test.margin_ratio * r))
-        out.append(votes >= test.min_votes)
+        others = [(poses[j], images[j]) for j in range(lo, hi) if j != i]
+        out.append(moving_mask(pts, poses[i], others, test))
     return out

@@ -1,0 +1,63 @@
+"""Unlabelled scans with their moving objects taken out: ``FreeSpaceFiltered``, the dataset
+``map`` trains on when the scans carry no labels (``data.free_space_removal``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from panomap.dynamic.freespace import FreeSpaceTest, moving_mask
+from panomap.io.base import Scan, ScanReader
+
+
+class FreeSpaceFiltered(ScanReader):
+    """``scans`` (posed) less the returns the free-space test finds moving; ``removed`` counts
+    them per scan read. Range images are cached for the scans of one window, and scans are read
+    in increasing order, so a capture that can only stream forward is read once."""
+
+    name: ClassVar[str] = "free-space"
+
+    def __init__(self, scans, test: FreeSpaceTest) -> None:
+        self.scans, self.test = scans, test
+        self.times = getattr(scans, "times", None)
+        self.removed: dict[int, int] = {}
+        self._images: dict[int, np.ndarray] = {}
+
+    def __len__(self) -> int:
+        return len(self.scans)
+
+    @property
+    def poses(self) -> np.ndarray:
+        return self.scans.poses
+
+    @property
+    def root(self) -> Path:
+        return self.scans.root
+
+    def num_labelled(self) -> int:
+        return self.scans.num_labelled()
+
+    def num_points(self, index: int) -> int:
+        return len(self[index])
+
+    def __getitem__(self, index: int) -> Scan:
+        i = self._checked_index(index)
+        lo, hi = max(0, i - self.test.window), min(len(self), i + self.test.window + 1)
+        self._images = {j: im for j, im in self._images.items() if lo <= j < hi}
+        scan = None
+        for j in range(lo, hi):  # increasing order: a streamed capture goes forward only
+            if j == i or j not in self._images:
+                s = self.scans[j]
+                self._images[j] = self.test.range_image(s.points.astype(np.float64))
+                scan = s if j == i else scan
+        poses = self.scans.poses
+        others = [(poses[j], self._images[j]) for j in range(lo, hi) if j != i]
+        moving = moving_mask(scan.points, scan.pose, others, self.test)
+        self.removed[i] = int(moving.sum())
+        return scan.select(~moving)
+
+    def removed_points(self) -> int:
+        """Returns removed, over every scan read so far."""
+        return sum(self.removed.values())
