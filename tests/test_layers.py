@@ -87,7 +87,7 @@ LAYERS = (
     ("viz",),
     ("instance", "baseline"),
     ("tiles", "eval", "sim"),
-    ("scene", "mesh", "odometry"),
+    ("scene", "mesh", "odometry", "dynamic"),
     ("config",),
     ("io", "device", "runlock"),
     ("errors", "version"),

@@ -155,7 +155,9 @@ def test_eval_of_unposed_odometry_is_refused_and_the_summary_says_why(tiny_city,
                                    str(quick_yaml), "--out", str(run), "-q"])
     assert res.exit_code == 0, res.output
     lacks = json.loads((run / "map_summary.json").read_text())["lacks"]
-    assert lacks[0] == "no labels: semantics off, moving objects not removed"
+    assert lacks[0].startswith("no labels: semantics off, moving objects removed by free-space "
+                               "test (")
+    assert json.loads((run / "map_summary.json").read_text())["removed_moving_free_space"] > 0
     assert "poses from KISS-ICP, not refined against the map" in lacks
     assert any(x.startswith("no reference trajectory") for x in lacks)
     assert "reference" not in json.loads((run / "odometry_quality.json").read_text())

@@ -126,6 +126,8 @@ def _print_summary(run_dir: Path, s: dict) -> None:
                        f"({s.get('surface_points_per_s', 0):,.0f} surface points/s)"),
         ("points dropped outside bounds", f"{s['dropped_out_of_bounds']:,}"),
         ("dynamic / outlier points removed", f"{s['removed_dynamic']:,}"),
+        *([("moving points removed (free-space test)",
+            f"{s['removed_moving_free_space']:,}")] if "removed_moving_free_space" in s else []),
         ("replay memory", f"{s['replay_points']:,} points, {s['replay_bytes'] / 1e6:.1f} MB"),
         ("model weights (as saved)", f"{s['model_bytes'] / 1e6:.2f} MB"),
         ("query map (weights + mesher points)", f"{s['query_map_bytes'] / 1e6:.2f} MB"),

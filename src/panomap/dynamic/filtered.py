@@ -14,8 +14,8 @@ from panomap.io.base import Scan, ScanReader
 
 class FreeSpaceFiltered(ScanReader):
     """``scans`` (posed) less the returns the free-space test finds moving; ``removed`` counts
-    them per scan read. Range images are cached for the scans of one window, and scans are read
-    in increasing order, so a capture that can only stream forward is read once."""
+    them per scan read. The scans of one window and their range images are kept, and scans are
+    read in increasing order, so a capture that can only stream forward is read once."""
 
     name: ClassVar[str] = "free-space"
 
@@ -23,7 +23,9 @@ class FreeSpaceFiltered(ScanReader):
         self.scans, self.test = scans, test
         self.times = getattr(scans, "times", None)
         self.removed: dict[int, int] = {}
-        self._images: dict[int, np.ndarray] = {}
+        # The scans of the last window and their range images: the next keyframe's window
+        # overlaps it, and re-reading a scan behind a capture's stream would restart it.
+        self._window: dict[int, tuple[Scan, np.ndarray]] = {}
 
     def __len__(self) -> int:
         return len(self.scans)
@@ -45,15 +47,14 @@ class FreeSpaceFiltered(ScanReader):
     def __getitem__(self, index: int) -> Scan:
         i = self._checked_index(index)
         lo, hi = max(0, i - self.test.window), min(len(self), i + self.test.window + 1)
-        self._images = {j: im for j, im in self._images.items() if lo <= j < hi}
-        scan = None
+        self._window = {j: v for j, v in self._window.items() if lo <= j < hi}
         for j in range(lo, hi):  # increasing order: a streamed capture goes forward only
-            if j == i or j not in self._images:
+            if j not in self._window:
                 s = self.scans[j]
-                self._images[j] = self.test.range_image(s.points.astype(np.float64))
-                scan = s if j == i else scan
-        poses = self.scans.poses
-        others = [(poses[j], self._images[j]) for j in range(lo, hi) if j != i]
+                self._window[j] = (s, self.test.range_image(s.points.astype(np.float64)))
+        scan = self._window[i][0]
+        others = [(self._window[j][0].pose, self._window[j][1]) for j in range(lo, hi)
+                  if j != i]
         moving = moving_mask(scan.points, scan.pose, others, self.test)
         self.removed[i] = int(moving.sum())
         return scan.select(~moving)
@@ -61,3 +62,13 @@ class FreeSpaceFiltered(ScanReader):
     def removed_points(self) -> int:
         """Returns removed, over every scan read so far."""
         return sum(self.removed.values())
+
+
+def without_moving_objects(dataset, data_cfg):
+    """``dataset`` itself when it carries labels (they name the moving objects) or
+    ``data.free_space_removal`` / ``data.remove_dynamic`` is off; else wrapped in
+    :class:`FreeSpaceFiltered`."""
+    if (not data_cfg.remove_dynamic or not data_cfg.free_space_removal
+            or dataset.num_labelled() > 0):
+        return dataset
+    return FreeSpaceFiltered(dataset, FreeSpaceTest.from_config(data_cfg))

@@ -124,6 +124,6 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         # A callback with a report of its own (the live view's) adds it to the summary, and
         # so do the poses' quality and what the run lacks (panomap.run.notes).
         reports = {c.summary_name: c.summary() for c in made if hasattr(c, "summary_name")}
-        summary |= reports | notes(run, dataset)
+        summary |= reports | notes(run, dataset, summary)
         run.write_json(run.map_summary, summary)
     return run, summary

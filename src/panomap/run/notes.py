@@ -29,11 +29,14 @@ def odometry_summary(folder: RunFolder) -> dict | None:
     }
 
 
-def lacks(folder: RunFolder, dataset) -> list[str]:
+def lacks(folder: RunFolder, dataset, summary: dict | None = None) -> list[str]:
     """What the run did without, one phrase each (empty: nothing is missing)."""
     out = []
     if dataset is not None and dataset.num_labelled() == 0:
-        out.append("no labels: semantics off, moving objects not removed")
+        removed = (summary or {}).get("removed_moving_free_space")
+        out.append("no labels: semantics off, " + (
+            "moving objects not removed" if removed is None else
+            f"moving objects removed by free-space test ({removed:,} returns)"))
     if folder.odometry is not None:
         out.append(f"poses from {folder.odometry.upper()}, not refined against the map")
         odo = odometry_summary(folder)
@@ -42,7 +45,8 @@ def lacks(folder: RunFolder, dataset) -> list[str]:
     return out
 
 
-def notes(folder: RunFolder, dataset) -> dict:
+def notes(folder: RunFolder, dataset, summary: dict | None = None) -> dict:
     """The keys the map summary gains: ``odometry`` (when estimated) and ``lacks``."""
     odo = odometry_summary(folder)
-    return {**({"odometry": odo} if odo is not None else {}), "lacks": lacks(folder, dataset)}
+    return {**({"odometry": odo} if odo is not None else {}),
+            "lacks": lacks(folder, dataset, summary)}

@@ -32,6 +32,7 @@ class Run(RunFolder):
         viewer is one). A resumed checkpoint must have been trained with the same config unless
         ``force``; the run folder is locked against a second writer meanwhile."""
         from panomap.device import pick_device
+        from panomap.dynamic.filtered import FreeSpaceFiltered, without_moving_objects
         from panomap.runlock import run_lock
         from panomap.scene.checkpoint import LEGACY_CHECKPOINT_NAME
         from panomap.scene.trainer import Trainer
@@ -40,7 +41,8 @@ class Run(RunFolder):
         with run_lock(self.root):
             cfg = self.config
             dev = pick_device(device or cfg.train.device)
-            data = dataset if dataset is not None else self.dataset()
+            data = without_moving_objects(dataset if dataset is not None else self.dataset(),
+                                          cfg.data)
             trainer = Trainer(cfg, data, self.root, dev)
             # An old checkpoint.pt alone is named by load_checkpoint, not silently retrained.
             if resume and (self.checkpoint.is_file()
@@ -61,6 +63,8 @@ class Run(RunFolder):
             self.metrics.unlink(missing_ok=True)  # it scored the model that was just replaced
             summary["wall_s"] = time.perf_counter() - t0
             summary["device"] = str(dev)
+            if isinstance(data, FreeSpaceFiltered):  # no labels: moving objects by their rays
+                summary["removed_moving_free_space"] = data.removed_points()
             self.write_json(self.map_summary, summary)
         return summary
 
