@@ -31,7 +31,10 @@ def unlabelled_run(tiny_city, tmp_path_factory) -> Path:
     shutil.copytree(tiny_city, data, ignore=shutil.ignore_patterns("labels"))
     cfg = root / "quick.yaml"
     cfg.write_text(yaml.safe_dump(QUICK))
-    out = cli("map", str(data), "--config", str(cfg), "--out", str(root / "run"), "-q")
+    # Free-space removal off: the few vertices an 8-iteration map meshes hinge on its exact
+    # points (tests/test_dynamic_freespace.py tests the removal).
+    out = cli("map", str(data), "--config", str(cfg), "--set", "data.free_space_removal=false",
+              "--out", str(root / "run"), "-q")
     assert "sem=0" in out  # the semantic head got no loss
     return root / "run"
 
