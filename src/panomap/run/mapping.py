@@ -122,8 +122,12 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         summary = run.train(dataset, device=device, resume=resume, force=force,
                             progress=progress, callbacks=made)
         # A callback with a report of its own (the live view's) adds it to the summary, and
-        # so do the poses' quality and what the run lacks (panomap.run.notes).
+        # so do the poses' quality and what the run lacks (panomap.run.notes); a finished run
+        # resumed has them in its summary already and writes nothing.
         reports = {c.summary_name: c.summary() for c in made if hasattr(c, "summary_name")}
-        summary |= reports | notes(run, dataset, summary)
-        run.write_json(run.map_summary, summary)
+        if not summary.get("already_complete"):
+            reports |= notes(run, dataset, summary)
+        if reports:
+            summary |= reports
+            run.write_json(run.map_summary, summary)
     return run, summary
