@@ -60,10 +60,12 @@ def reference_poses(data: Path, sequence: str = "00", dataloader: str | None = N
     """The data's own poses (a reference trajectory: the simulator's, a dataset's poses.txt),
     or None when they have none."""
     try:
-        return open_dataset(data, sequence=sequence, dataloader=dataloader,
-                            **(options or {})).poses
+        poses = open_dataset(data, sequence=sequence, dataloader=dataloader,
+                             **(options or {})).poses
     except PanomapError:  # no poses (the usual case here): the unposed reader says what is wrong
         return None
+    # Poses that never move are a reader's placeholder, not a trajectory to be scored against.
+    return None if np.allclose(poses, poses[:1]) else poses
 
 
 def quality_and_reference(steps: list, cfg, poses: np.ndarray,
