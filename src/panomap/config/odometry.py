@@ -50,3 +50,11 @@ class OdometryConfig(Section):
     residual_outlier: float = Field(3.0, gt=1.0,
                                     description="Warn when a scan's residual is this many times "
                                     "the run's median.")
+    # Refinement against a trained map (panomap.odometry.refine; not yet run by `map` itself).
+    refine_iterations: int = Field(5, ge=1, description="Gauss-Newton steps per scan.")
+    refine_points: int = Field(3000, ge=6, description="Returns per scan it uses.")
+    refine_max_range_m: float = Field(40.0, gt=0.0, description="Farther returns are not used.")
+    refine_fd_step_m: float = Field(0.05, gt=0.0, description="The SDF gradient's difference "
+                                    "step.")
+    refine_max_sdf_m: float = Field(0.3, gt=0.0, description="Returns farther from the map's "
+                                    "surface are left out of a step.")
