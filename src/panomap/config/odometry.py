@@ -50,7 +50,9 @@ class OdometryConfig(Section):
     residual_outlier: float = Field(3.0, gt=1.0,
                                     description="Warn when a scan's residual is this many times "
                                     "the run's median.")
-    # Refinement against a trained map (panomap.odometry.refine; not yet run by `map` itself).
+    # Refinement against the trained map (panomap.odometry.refine, panomap.run.refine).
+    refine_rounds: int = Field(3, ge=0, description="`map --odometry`: refine every pose "
+                               "against the map and map again, this many times (0: off).")
     refine_iterations: int = Field(5, ge=1, description="Gauss-Newton steps per scan.")
     refine_points: int = Field(3000, ge=6, description="Returns per scan it uses.")
     refine_max_range_m: float = Field(40.0, gt=0.0, description="Farther returns are not used.")
@@ -58,3 +60,6 @@ class OdometryConfig(Section):
                                     "step.")
     refine_max_sdf_m: float = Field(0.3, gt=0.0, description="Returns farther from the map's "
                                     "surface are left out of a step.")
+    refine_max_move_m: float = Field(0.1, gt=0.0, description="A refinement moving a pose "
+                                     "further is the map's error: the pose is kept.")
+    refine_max_turn_deg: float = Field(1.0, gt=0.0, description="The same, in rotation.")

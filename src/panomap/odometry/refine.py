@@ -11,7 +11,8 @@ autograd through the encoding; six more queries a point are cheap next to traini
 Each scan: the returns between the range limits, the ground thinned as for registration
 (:mod:`panomap.odometry.ground`: its rings constrain only height, roll and pitch), ``points`` of
 them drawn with a fixed seed; ``iterations`` Gauss-Newton steps, each on the points whose SDF is
-within ``max_sdf_m`` (the others lie on surfaces the map lacks, or moved).
+within ``max_sdf_m`` (the others lie on surfaces the map lacks, or moved). A result is kept only
+when it lowers the SDF at the points and moves the pose by a few centimetres (:func:`accepted`).
 """
 
 from __future__ import annotations
@@ -72,6 +73,20 @@ def refine_poses(sdf: SdfFn, scans, poses: np.ndarray, cfg, seed: int = 0) -> np
                        cfg.ground_keep_fraction)]
         if len(pts) > cfg.refine_points:
             pts = pts[rng.choice(len(pts), cfg.refine_points, replace=False)]
-        out[i] = refine_pose(sdf, pts, out[i], cfg.refine_iterations, cfg.refine_fd_step_m,
-                             cfg.refine_max_sdf_m)[0]
+        pose, info = refine_pose(sdf, pts, out[i], cfg.refine_iterations, cfg.refine_fd_step_m,
+                                 cfg.refine_max_sdf_m)
+        if accepted(out[i], pose, info, cfg):
+            out[i] = pose
     return out
+
+
+def accepted(old: np.ndarray, new: np.ndarray, info: dict, cfg) -> bool:
+    """Whether a refinement may replace the pose: it brought the points closer to the surface
+    and moved the pose by less than ``refine_max_move_m`` / ``refine_max_turn_deg``. A map
+    that is still rough (few iterations, few scans) pulls scans by decimetres; odometry's own
+    error is centimetres, so a larger move is the map's fault, not the pose's."""
+    step = np.linalg.inv(old) @ new
+    turn = np.degrees(Rotation.from_matrix(step[:3, :3]).magnitude())
+    better = info["mean_abs_sdf_after_m"] < info["mean_abs_sdf_before_m"]
+    return bool(better and np.linalg.norm(step[:3, 3]) <= cfg.refine_max_move_m
+                and turn <= cfg.refine_max_turn_deg)

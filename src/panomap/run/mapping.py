@@ -121,6 +121,10 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         made = tuple(callbacks(run) if callable(callbacks) else callbacks)
         summary = run.train(dataset, device=device, resume=resume, force=force,
                             progress=progress, callbacks=made)
+        if odometry is not None and not summary.get("already_complete"):
+            from panomap.run.refine import refine_rounds
+
+            dataset, summary = refine_rounds(run, dataset, summary, device, progress, made)
         # A callback with a report of its own (the live view's) adds it to the summary, and
         # so do the poses' quality and what the run lacks (panomap.run.notes); a finished run
         # resumed has them in its summary already and writes nothing.

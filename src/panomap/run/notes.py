@@ -22,7 +22,7 @@ def odometry_summary(folder: RunFolder) -> dict | None:
     return {
         "method": q.get("method"), "scans": q.get("scans"), "travel_m": q.get("travel_m"),
         "residual_median_m": q.get("residual_median_m"), "fitness_min": q.get("fitness_min"),
-        "warnings": q.get("warnings", []),
+        "warnings": q.get("warnings", []), "refined_rounds": int(q.get("refined_rounds", 0)),
         "ate_rmse_m": ref["ate_rmse_m"] if ref else None,
         "rpe_translation_rmse_m": ref["rpe"]["translation_rmse_m"] if ref else None,
         "rpe_rotation_rmse_deg": ref["rpe"]["rotation_rmse_deg"] if ref else None,
@@ -38,8 +38,11 @@ def lacks(folder: RunFolder, dataset, summary: dict | None = None) -> list[str]:
             "moving objects not removed" if removed is None else
             f"moving objects removed by free-space test ({removed:,} returns)"))
     if folder.odometry is not None:
-        out.append(f"poses from {folder.odometry.upper()}, not refined against the map")
         odo = odometry_summary(folder)
+        rounds = odo["refined_rounds"] if odo is not None else 0
+        out.append(f"poses from {folder.odometry.upper()}, " + (
+            f"refined against the map ({rounds} round{'s' * (rounds != 1)})" if rounds
+            else "not refined against the map"))
         if odo is not None and odo["ate_rmse_m"] is None:
             out.append("no reference trajectory: pose error not measured, eval refused")
     return out
