@@ -129,7 +129,11 @@ def test_map_reports_the_poses_and_eval_aligns_them(tiny_city, quick_yaml, tmp_p
     assert (run / "odometry.png").stat().st_size > 10_000  # the trajectory beside the truth
     summary = json.loads((run / "map_summary.json").read_text())
     assert summary["odometry"]["ate_rmse_m"] == quality["reference"]["ate_rmse_m"]
-    assert summary["lacks"] == ["poses from KISS-ICP, not refined against the map"]
+    # QUICK's 8-iteration map is too rough: refinements would move the poses by decimetres, so
+    # every one is refused, the poses stay KISS-ICP's and the summary says so.
+    assert summary["lacks"] == ["poses from KISS-ICP, the map too rough to refine them"]
+    assert quality["refinement"] == [{"round": 1, "largest_refinement_m": 0.0,
+                                      "scans_moved": 0, "stopped": "no pose was refined"}]
     # The alignment takes the run's trajectory onto the data's poses.
     align = map_alignment(RunFolder(run))["gt_from_map"]
     est, truth = read_trajectory(RunFolder(run)), open_dataset(tiny_city).poses[:3]
@@ -158,7 +162,7 @@ def test_eval_of_unposed_odometry_is_refused_and_the_summary_says_why(tiny_city,
     assert lacks[0].startswith("no labels: semantics off, moving objects removed by free-space "
                                "test (")
     assert json.loads((run / "map_summary.json").read_text())["removed_moving_free_space"] > 0
-    assert "poses from KISS-ICP, not refined against the map" in lacks
+    assert "poses from KISS-ICP, the map too rough to refine them" in lacks
     assert any(x.startswith("no reference trajectory") for x in lacks)
     assert "reference" not in json.loads((run / "odometry_quality.json").read_text())
     with pytest.raises(SystemExit) as exc:

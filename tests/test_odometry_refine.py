@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from panomap.config import Config
 from panomap.io.base import Scan
-from panomap.odometry.refine import refine_pose, refine_poses
+from panomap.odometry.refine import accepted, refine_pose, refine_poses
 
 
 def corridor_sdf(xyz: np.ndarray) -> np.ndarray:
@@ -62,8 +62,20 @@ def test_refine_poses_takes_each_scan_with_its_pose():
     for i, t in enumerate(truths):
         pts = corridor_scan(t, rng, 2000).astype(np.float32)
         scans.append(Scan(i, pts, np.zeros(len(pts), np.float32), t))
-    noisy = np.stack([t @ _pose([0, 0, 0.01], [0.1, 0.05, 0.0]) for t in truths])
+    noisy = np.stack([t @ _pose([0, 0, 0.01], [0.05, 0.03, 0.0]) for t in truths])  # in bounds
     cfg = Config().odometry.model_copy(update={"refine_iterations": 8, "refine_max_range_m": 80.0})
     out = refine_poses(corridor_sdf, scans, noisy, cfg)
     for est, t in zip(out, truths, strict=True):
         assert np.linalg.norm(est[:3, 3] - t[:3, 3]) < 0.01
+
+
+def test_a_refinement_that_moves_a_pose_far_or_fits_worse_is_refused():
+    cfg = Config().odometry
+    pose = _pose([0, 0, 0], [1.0, 2.0, 0.0])
+    better = {"mean_abs_sdf_before_m": 0.05, "mean_abs_sdf_after_m": 0.01}
+    worse = {"mean_abs_sdf_before_m": 0.05, "mean_abs_sdf_after_m": 0.06}
+    near = pose @ _pose([0, 0, np.radians(0.2)], [0.03, 0.0, 0.0])
+    assert accepted(pose, near, better, cfg)
+    assert not accepted(pose, near, worse, cfg)
+    assert not accepted(pose, pose @ _pose([0, 0, 0], [0.3, 0, 0]), better, cfg)
+    assert not accepted(pose, pose @ _pose([0, 0, np.radians(3.0)], [0, 0, 0]), better, cfg)

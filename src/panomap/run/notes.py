@@ -22,7 +22,10 @@ def odometry_summary(folder: RunFolder) -> dict | None:
     return {
         "method": q.get("method"), "scans": q.get("scans"), "travel_m": q.get("travel_m"),
         "residual_median_m": q.get("residual_median_m"), "fitness_min": q.get("fitness_min"),
-        "warnings": q.get("warnings", []), "refined_rounds": int(q.get("refined_rounds", 0)),
+        "warnings": q.get("warnings", []),
+        # Rounds that moved poses (a round whose map kept every pose stops the refinement).
+        "refined_rounds": sum(1 for r in q.get("refinement", []) if "stopped" not in r),
+        "refinement_tried": bool(q.get("refinement")),
         "ate_rmse_m": ref["ate_rmse_m"] if ref else None,
         "rpe_translation_rmse_m": ref["rpe"]["translation_rmse_m"] if ref else None,
         "rpe_rotation_rmse_deg": ref["rpe"]["rotation_rmse_deg"] if ref else None,
@@ -40,8 +43,10 @@ def lacks(folder: RunFolder, dataset, summary: dict | None = None) -> list[str]:
     if folder.odometry is not None:
         odo = odometry_summary(folder)
         rounds = odo["refined_rounds"] if odo is not None else 0
+        tried = odo is not None and odo["refinement_tried"]
         out.append(f"poses from {folder.odometry.upper()}, " + (
             f"refined against the map ({rounds} round{'s' * (rounds != 1)})" if rounds
+            else "the map too rough to refine them" if tried
             else "not refined against the map"))
         if odo is not None and odo["ate_rmse_m"] is None:
             out.append("no reference trajectory: pose error not measured, eval refused")
