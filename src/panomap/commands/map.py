@@ -34,8 +34,9 @@ def map_command(
     sensor_frame: recording.SensorFrame = None,
     odom_topic: recording.OdomTopic = None,
     odometry: Annotated[str | None, typer.Option(
-        "--odometry", help="kiss-icp: estimate the poses from the scans (written to "
-        "RUN/poses_kitti.txt and poses_tum.txt), for scans without poses.")] = None,
+        "--odometry", help="kiss-icp: estimate the poses from the scans, then refine them "
+        "against the map (RUN/poses_kitti.txt, poses_tum.txt, odometry_quality.json), for scans "
+        "without poses.")] = None,
     view: Annotated[
         bool, typer.Option("--view", help="Show the map growing in a browser while it trains.")
     ] = False,
