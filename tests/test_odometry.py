@@ -115,7 +115,8 @@ def test_later_stages_use_the_runs_estimated_poses(tiny_city, tmp_path, monkeypa
     def fake_instances(files, dataset, *args, **kwargs):  # files: the run's RunFolder
         seen["poses"] = np.array([dataset[i].pose for i in range(len(dataset))])
         return SimpleNamespace(completed=[], skipped_sparse=[], failed=[],
-                               scene_mesh_used=False, panoptic_path=files.panoptic_path)
+                               scene_mesh_used=False, panoptic_path=files.panoptic_path,
+                               fit_cpu_s={})
 
     monkeypatch.setattr(pipeline, "run_instances", fake_instances)
     res = CliRunner().invoke(app, ["instances", str(run), "-q"])

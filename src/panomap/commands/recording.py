@@ -1,4 +1,5 @@
-"""The options of ROS bag and MCAP inputs, shared by ``info`` and ``map``, and the bag summary."""
+"""The options of recordings (ROS bags, MCAP files, sensor captures), shared by ``info`` and
+``map``, and the bag summary."""
 
 from __future__ import annotations
 
@@ -18,21 +19,37 @@ OdomTopic = Annotated[str | None, typer.Option(
     "--odom-topic", help="ROS bag/MCAP: take poses from this nav_msgs/Odometry or PoseStamped "
     "topic (plus /tf_static) instead of /tf.")]
 
+Metadata = Annotated[Path | None, typer.Option(
+    "--metadata", help="Ouster pcap: its sensor metadata JSON (default: CAPTURE.json, else the "
+    "one Ouster JSON beside it that fits its packets).")]
+KeepPartialFrames = Annotated[bool, typer.Option(
+    "--keep-partial-frames", help="Sensor recordings: keep frames that cover less than "
+    "data.min_frame_rotation_share of a rotation (dropped by default).")]
+
 
 def options(topic: str | None, base_frame: str | None, sensor_frame: str | None,
-            odom_topic: str | None) -> dict:
+            odom_topic: str | None, metadata: Path | None = None,
+            keep_partial_frames: bool = False) -> dict:
+    """The reader options as open_dataset takes them; None is an option not given."""
     return {"topic": topic, "base_frame": base_frame, "sensor_frame": sensor_frame,
-            "odom_topic": odom_topic}
+            # Resolved: run.json keeps it for later stages, which may run from elsewhere.
+            "odom_topic": odom_topic,
+            "metadata": None if metadata is None else str(Path(metadata).resolve()),
+            "keep_partial_frames": True if keep_partial_frames else None}
 
 
 def is_recording(path: Path, dataloader: str | None) -> bool:
-    from panomap.io.rosbag import is_bag
+    """A bag read as point clouds (``rosbag``), named or detected from its message types."""
+    from panomap.io.registry import detect_dataloader
 
-    return dataloader == "rosbag" or (dataloader is None and is_bag(Path(path)))
+    if dataloader is not None:
+        return dataloader == "rosbag"
+    return detect_dataloader(Path(path)).name == "rosbag"
 
 
 def print_recording(path: Path) -> bool:
-    """Print the cloud topics and pose sources of a recording; True when it has both."""
+    """Print the cloud topics and pose sources of a recording; True when it has clouds (with
+    or without poses: ``info`` describes them either way)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -50,8 +67,17 @@ def print_recording(path: Path) -> bool:
         clouds.add_column(col, justify="right" if col == "messages" else "left")
     for c in info.clouds:
         clouds.add_row(c.topic, str(c.count), c.frame, ", ".join(c.fields))
-    if not info.clouds:
-        clouds.caption = "none; topics: " + ", ".join(sorted(info.topics))
+    if not info.clouds:  # what there is, what would do, and no hint at odometry: nothing to pose
+        held = Table(title=f"no PointCloud2 topic in {path}; its topics are")
+        for col in ("topic", "type", "messages"):
+            held.add_column(col, justify="right" if col == "messages" else "left")
+        for t, (m, n) in sorted(info.topics.items()):
+            held.add_row(t, m, str(n))
+        console.print(held)
+        console.print("panomap needs a sensor_msgs/PointCloud2 topic (--dataloader rosbag), "
+                      "ouster_ros lidar packets with their metadata topic (ouster_bag) or "
+                      "velodyne_msgs/VelodyneScan packets (velodyne_bag).", highlight=False)
+        return False
     console.print(clouds)
     poses = Table(title="pose sources (use the frames with --base-frame / --sensor-frame, or a "
                         "topic with --odom-topic)")
@@ -62,4 +88,4 @@ def print_recording(path: Path) -> bool:
     if not info.poses:
         poses.caption = "none: map it with --odometry kiss-icp"
     console.print(poses)
-    return bool(info.clouds) and bool(info.poses)
+    return True

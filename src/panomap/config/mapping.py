@@ -36,6 +36,10 @@ class DataConfig(Section):
     max_range_m: float = Field(80.0, gt=0.0, description="Drop returns farther than this.")
     remove_dynamic: bool = Field(True, description="Drop outliers (raw 1) and moving classes.")
     max_scans: int | None = Field(None, ge=1, description="Use only the first N scans.")
+    min_frame_rotation_share: float = Field(
+        0.8, gt=0.0, le=1.0, description="A recording's frame (Ouster, Velodyne) that covers "
+        "less than this share of a full rotation (0-1: columns, or azimuth) is partial and "
+        "dropped; map --keep-partial-frames keeps it.")
     # Without labels, moving objects are found by the rays of other scans (panomap.dynamic).
     free_space_removal: bool = Field(True, description="Unlabelled scans: drop returns that "
                                      "nearby scans see through (moving objects).")
@@ -68,7 +72,10 @@ class ModelConfig(Section):
     )
     num_frequencies: int = Field(128, ge=1, le=MAX_FREQUENCIES, description="Rows m of B.")
     positional_levels: int = Field(10, ge=1, le=MAX_POSITIONAL_LEVELS)
-    hidden_dim: int = Field(64, ge=1, le=MAX_WIDTH, description="Width of the SDF MLP.")
+    # SDF 32 wide: with the hash grid holding the detail, 64 gave the same F-scores at 1.5x the
+    # step time. The semantic head stays 64 wide: at 32 it learnt too slowly on short budgets
+    # (docs/benchmarks-log/speed.md, 2026-12-24).
+    hidden_dim: int = Field(32, ge=1, le=MAX_WIDTH, description="Width of the SDF MLP.")
     num_hidden_layers: int = Field(2, ge=1, le=MAX_LAYERS,
                                    description="Hidden layers of the SDF MLP.")
     semantic_hidden_dim: int = Field(64, ge=1, le=MAX_WIDTH,
@@ -206,6 +213,9 @@ class TrainConfig(Section):
         240, ge=0, description="Extra iterations over the whole replay memory after the stream."
     )
     learning_rate: float = Field(1e-2, gt=0.0)
+    final_lr_fraction: float = Field(
+        1.0, gt=0.0, le=1.0, description="The step size at the end of the final pass, as a "
+        "fraction of learning_rate (cosine decay over the pass; 1 = constant).")
     checkpoint_every_keyframes: int = Field(10, ge=1)
     seed: int = 0
     device: Literal["auto", "cpu", "cuda"] = "auto"

@@ -67,6 +67,64 @@ def prbonn_table(results: dict[str, dict]) -> Table:
     return table
 
 
+def surface_table(results: dict[str, dict]) -> Table:
+    """Protocol surface: P (mesh samples vs the exact GT mesh), R (GT hit points vs the mesh)
+    and F at each threshold, one row per method and threshold."""
+    table = Table(title="surface protocol (precision vs the exact GT mesh, recall of the GT "
+                        "hit points)")
+    for col in ("method", "acc (m)", "comp (m)", "threshold", "P (%)", "R (%)", "F (%)"):
+        table.add_column(col, justify="right" if col != "method" else "left")
+    for name, m in results.items():
+        s = m.get("surface") or {}
+        for t, v in (s.get("by_threshold") or {}).items():
+            table.add_row(name, _num(s.get("accuracy_m")), _num(s.get("completeness_m")),
+                          f"{t} m", _pct(v["precision"]), _pct(v["recall"]), _pct(v["fscore"]))
+    return table
+
+
+def surface_class_table(results: dict[str, dict]) -> Table | None:
+    """Protocol surface per GT class: each method's share of the mesh and P at each threshold
+    (None when no method has classes to show)."""
+    per = {n: (m.get("surface") or {}).get("per_class") for n, m in results.items()}
+    per = {n: p for n, p in per.items() if p}
+    if not per:
+        return None
+    ts = list(next(iter(next(iter(per.values())).values()))["by_threshold"])
+    table = Table(title="surface protocol per GT class (share of the mesh area, precision)")
+    table.add_column("class")
+    for name in per:
+        table.add_column(f"{name} share (%)", justify="right")
+        for t in ts:
+            table.add_column(f"{name} P@{t} (%)", justify="right")
+    classes = list(dict.fromkeys(c for p in per.values() for c in p))
+    for c in classes:
+        cells = []
+        for p in per.values():
+            row = p.get(c) or {}
+            cells.append(_pct(row.get("mesh_share")))
+            cells += [_pct(((row.get("by_threshold") or {}).get(t) or {}).get("precision"))
+                      for t in ts]
+        table.add_row(c, *cells)
+    return table
+
+
+def confidence_table(results: dict[str, dict]) -> Table | None:
+    """Protocol surface on the faces kept at each vertex-confidence level (``eval.
+    surface_confidence_levels``), None when no method was scored so."""
+    rows = [(n, lvl, v) for n, m in results.items()
+            for lvl, v in ((m.get("surface") or {}).get("by_confidence") or {}).items()]
+    if not rows:
+        return None
+    table = Table(title="surface protocol by vertex confidence (faces at or above the level)")
+    for col in ("method", "level", "faces (%)", "threshold", "P (%)", "R (%)", "F (%)"):
+        table.add_column(col, justify="right" if col != "method" else "left")
+    for name, level, v in rows:
+        for t, s in v["by_threshold"].items():
+            table.add_row(name, level, _pct(v["face_share"]), f"{t} m", _pct(s["precision"]),
+                          _pct(s["recall"]), _pct(s["fscore"]))
+    return table
+
+
 def per_class_table(results: dict[str, dict]) -> Table:
     """Per-class IoU (%) for each method."""
     names: list[str] = []
@@ -85,8 +143,17 @@ def per_class_table(results: dict[str, dict]) -> Table:
 
 
 def print_results(results: dict[str, dict], title: str) -> None:
-    """The comparison, PRBonn and per-class tables, at least 110 columns wide (they need ~105)."""
+    """The comparison, PRBonn, surface and per-class tables, at least 110 columns wide (they
+    need ~105)."""
     con = Console(width=max(Console().width, 110))
     con.print(comparison_table(results, title))
     con.print(prbonn_table(results))
+    if any(m.get("surface") for m in results.values()):
+        con.print(surface_table(results))
+        for extra in (surface_class_table(results), confidence_table(results)):
+            if extra is not None:
+                con.print(extra)
+    notes = {m.get("surface_note") for m in results.values()} - {None}
+    for note in sorted(notes):  # real data: one line, not an empty table
+        con.print(f"{note}.")
     con.print(per_class_table(results))

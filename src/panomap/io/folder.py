@@ -21,7 +21,7 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.io import checks, declared_size
 from panomap.io.atomic import atomic_write
-from panomap.io.base import Scan, ScanFiles
+from panomap.io.base import NoPoses, Scan, ScanFiles
 from panomap.io.poses import (
     detect_pose_format,
     identity_poses,
@@ -35,6 +35,12 @@ from panomap.io.poses import (
 SCAN_SUFFIXES = (".ply", ".pcd", ".bin")
 POSE_FILES = ("poses.txt", "poses.tum", "poses_tum.txt", "poses_kitti.txt")
 _REMISSION_NAMES = ("intensity", "remission", "reflectance")
+
+
+def holds_scans(path: Path) -> bool:
+    """A folder with scan files in it (or in its scans/)."""
+    path = Path(path)
+    return path.is_dir() and any(p.suffix in SCAN_SUFFIXES for p in _scan_dir(path).iterdir())
 
 
 def _scan_dir(root: Path) -> Path:
@@ -113,11 +119,6 @@ class FolderDataset(ScanFiles):
 
     name: ClassVar[str] = "folder"
 
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        path = Path(path)
-        return path.is_dir() and any(p.suffix in SCAN_SUFFIXES for p in _scan_dir(path).iterdir())
-
     def __init__(self, root: Path | str, sequence: str | int | None = None, *,
                  require_poses: bool = True) -> None:
         # ``sequence`` is accepted for a uniform interface; a folder holds a single sequence.
@@ -168,7 +169,7 @@ class FolderDataset(ScanFiles):
         for name in POSE_FILES:
             if (self._root / name).is_file():
                 return self._root / name
-        raise DataError(f"{self._root}: has no poses file (looked for {', '.join(POSE_FILES)}).")
+        raise NoPoses(f"{self._root}: has no poses file (looked for {', '.join(POSE_FILES)}).")
 
     def __getitem__(self, index: int) -> Scan:
         index = self._checked_index(index)

@@ -16,7 +16,7 @@ import numpy as np
 from panomap.errors import DataError
 from panomap.io import checks
 from panomap.io.atomic import atomic_write_text
-from panomap.io.base import Scan, ScanFiles
+from panomap.io.base import NoPoses, Scan, ScanFiles
 from panomap.io.poses import (
     camera_from_lidar_poses,
     identity_poses,
@@ -63,10 +63,6 @@ class SemanticKittiSequence(ScanFiles):
 
     name: ClassVar[str] = "semantic_kitti"
 
-    @classmethod
-    def detect(cls, path: Path) -> bool:
-        return looks_like_semantic_kitti(path)
-
     def __init__(self, root: Path | str, sequence: str | int = "00", *,
                  require_poses: bool = True) -> None:
         """``require_poses=False``: the scans alone, every pose the identity, whatever poses
@@ -104,7 +100,7 @@ class SemanticKittiSequence(ScanFiles):
         and those rotations' quaternions, which ``panomap convert`` writes to /tf."""
         path = self.seq_dir / "poses.txt"
         if not path.is_file():
-            raise DataError(f"{path}: the poses file is missing.")
+            raise NoPoses(f"{path}: the poses file is missing.")
         cam = read_kitti_poses(path)
         if len(cam) != len(self.scan_paths):
             raise DataError(

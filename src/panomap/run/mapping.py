@@ -116,6 +116,12 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         if odometry is not None:
             from panomap.run.odometry import odometry_dataset
 
+            # The config's share of a rotation a sensor frame must cover goes to the reader and
+            # into run.json, so that every later stage reads the same frames as the poses.
+            reader = reader | {"min_frame_rotation_share":
+                               run.config.data.min_frame_rotation_share}
+            run.record_data(data, sequence, dataloader, reader, odometry)
+
             dataset = odometry_dataset(run, data, odometry, sequence, dataloader, reader,
                                        progress=progress, reuse=resume)
         made = tuple(callbacks(run) if callable(callbacks) else callbacks)
@@ -125,6 +131,11 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
             from panomap.run.refine import refine_rounds
 
             dataset, summary = refine_rounds(run, dataset, summary, device, progress, made)
+        dropped = getattr(getattr(dataset, "scans", dataset), "dropped_frames", None)
+        if dropped is not None:  # a sensor recording: how many partial frames were left out
+            summary["partial_frames_dropped"] = int(dropped)
+            summary["partial_frames_kept"] = bool(reader.get("keep_partial_frames"))
+            run.write_json(run.map_summary, summary)
         # A callback with a report of its own (the live view's) adds it to the summary, and
         # so do the poses' quality and what the run lacks (panomap.run.notes); a finished run
         # resumed has them in its summary already and writes nothing.
