@@ -66,9 +66,10 @@ def test_kiss_icp_tracks_the_true_trajectory(unposed, tiny_city):
     scans = open_dataset(unposed, require_poses=False)
     est = estimate_poses(scans, Config().odometry, progress=False)
     err = pose_errors(est, gt)
-    # The car drives 6 m; poses left at the start would be metres off.
+    # The car drives 6 m; poses left at the start would be metres off, and KISS-ICP without
+    # the ground thinned is 0.17 m off (its first steps lock short: test_odometry_quality.py).
     assert err["trajectory_m"] > 5.0
-    assert err["ate_rmse_m"] < 0.3
+    assert err["ate_rmse_m"] < 0.05
     assert err["end_point_error_m"] < 0.15
 
 
@@ -114,7 +115,8 @@ def test_later_stages_use_the_runs_estimated_poses(tiny_city, tmp_path, monkeypa
     def fake_instances(files, dataset, *args, **kwargs):  # files: the run's RunFolder
         seen["poses"] = np.array([dataset[i].pose for i in range(len(dataset))])
         return SimpleNamespace(completed=[], skipped_sparse=[], failed=[],
-                               scene_mesh_used=False, panoptic_path=files.panoptic_path)
+                               scene_mesh_used=False, panoptic_path=files.panoptic_path,
+                               fit_cpu_s={})
 
     monkeypatch.setattr(pipeline, "run_instances", fake_instances)
     res = CliRunner().invoke(app, ["instances", str(run), "-q"])

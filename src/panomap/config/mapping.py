@@ -1,4 +1,4 @@
-"""The sections that ``panomap map`` trains with: the data, the poses (odometry), the scene's
+"""The sections that ``panomap map`` trains with: the data, the scene's
 bounds, the model, what an iteration samples, the losses, the training loop and the tiles.
 
 Each section belongs to one concern; the owning package documents what its fields do.
@@ -40,22 +40,17 @@ class DataConfig(Section):
         0.8, gt=0.0, le=1.0, description="A recording's frame (Ouster, Velodyne) that covers "
         "less than this share of a full rotation (0-1: columns, or azimuth) is partial and "
         "dropped; map --keep-partial-frames keeps it.")
-
-
-class OdometryConfig(Section):
-    """``map --odometry kiss-icp``: poses estimated from the scans (see panomap.odometry)."""
-
-    min_range_m: float = Field(1.5, ge=0.0, description="KISS-ICP ignores closer returns.")
-    max_range_m: float = Field(80.0, gt=0.0, description="KISS-ICP ignores farther returns.")
-    voxel_size_m: float | None = Field(
-        None, gt=0.0, description="KISS-ICP's map voxel; None = max_range_m / 100, as it does.")
-    deskew: bool = Field(False, description="Motion-compensate with per-point times (needs "
-                         "them; simulated and KITTI scans are already deskewed).")
-    max_correction_m: float = Field(
-        2.0, gt=0.0, description="A scan whose ICP result moves further than this from the "
-        "constant-velocity guess did not converge.")
-    max_correction_deg: float = Field(20.0, gt=0.0, description="The same, in rotation.")
-    min_points: int = Field(100, ge=1, description="Fewer returns in range: cannot register.")
+    # Without labels, moving objects are found by the rays of other scans (panomap.dynamic).
+    free_space_removal: bool = Field(True, description="Unlabelled scans: drop returns that "
+                                     "nearby scans see through (moving objects).")
+    free_space_window: int = Field(9, ge=1, description="Scans before and after that vote.")
+    free_space_votes: int = Field(1, ge=1, description="Votes that make a return moving.")
+    free_space_margin_m: float = Field(0.5, ge=0.0, description="Seen through: a ray reaches "
+                                       "this much beyond the return, plus the ratio below.")
+    free_space_margin_ratio: float = Field(0.05, ge=0.0, description="... of its range.")
+    free_space_pixel_deg: float = Field(0.5, gt=0.0, description="Range-image pixel.")
+    free_space_max_range_m: float = Field(50.0, gt=0.0,
+                                          description="Farther returns are not tested.")
 
 
 class SceneConfig(Section):

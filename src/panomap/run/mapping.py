@@ -93,6 +93,7 @@ def _map_tiles(cls, data, out, config, sequence, dataloader, resume, overwrite, 
 def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overwrite, force,
              odometry, device, progress, callbacks) -> tuple[Run, dict]:
     from panomap.io import open_dataset
+    from panomap.run.notes import notes
     from panomap.run.refusal import locked_run_folder
 
     if resume and odometry is None:
@@ -126,13 +127,21 @@ def _map_one(cls, data, out, config, sequence, dataloader, reader, resume, overw
         made = tuple(callbacks(run) if callable(callbacks) else callbacks)
         summary = run.train(dataset, device=device, resume=resume, force=force,
                             progress=progress, callbacks=made)
+        if odometry is not None and not summary.get("already_complete"):
+            from panomap.run.refine import refine_rounds
+
+            dataset, summary = refine_rounds(run, dataset, summary, device, progress, made)
         dropped = getattr(getattr(dataset, "scans", dataset), "dropped_frames", None)
         if dropped is not None:  # a sensor recording: how many partial frames were left out
             summary["partial_frames_dropped"] = int(dropped)
             summary["partial_frames_kept"] = bool(reader.get("keep_partial_frames"))
             run.write_json(run.map_summary, summary)
-        # A callback with a report of its own (the live view's) adds it to the summary.
+        # A callback with a report of its own (the live view's) adds it to the summary, and
+        # so do the poses' quality and what the run lacks (panomap.run.notes); a finished run
+        # resumed has them in its summary already and writes nothing.
         reports = {c.summary_name: c.summary() for c in made if hasattr(c, "summary_name")}
+        if not summary.get("already_complete"):
+            reports |= notes(run, dataset, summary)
         if reports:
             summary |= reports
             run.write_json(run.map_summary, summary)

@@ -32,6 +32,7 @@ class Run(RunFolder):
         viewer is one). A resumed checkpoint must have been trained with the same config unless
         ``force``; the run folder is locked against a second writer meanwhile."""
         from panomap.device import pick_device
+        from panomap.dynamic.filtered import FreeSpaceFiltered, without_moving_objects
         from panomap.runlock import run_lock
         from panomap.scene.checkpoint import LEGACY_CHECKPOINT_NAME
         from panomap.scene.trainer import Trainer
@@ -40,7 +41,8 @@ class Run(RunFolder):
         with run_lock(self.root):
             cfg = self.config
             dev = pick_device(device or cfg.train.device)
-            data = dataset if dataset is not None else self.dataset()
+            data = without_moving_objects(dataset if dataset is not None else self.dataset(),
+                                          cfg.data)
             trainer = Trainer(cfg, data, self.root, dev)
             # An old checkpoint.pt alone is named by load_checkpoint, not silently retrained.
             if resume and (self.checkpoint.is_file()
@@ -61,6 +63,8 @@ class Run(RunFolder):
             self.metrics.unlink(missing_ok=True)  # it scored the model that was just replaced
             summary["wall_s"] = time.perf_counter() - t0
             summary["device"] = str(dev)
+            if isinstance(data, FreeSpaceFiltered):  # no labels: moving objects by their rays
+                summary["removed_moving_free_space"] = data.removed_points()
             self.write_json(self.map_summary, summary)
         return summary
 
@@ -144,10 +148,14 @@ class Run(RunFolder):
 
     @locked
     def evaluate(self, gt: str | Path | None = None, eval_cfg=None,
-                 device: str | None = None) -> dict:
-        """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json."""
+                 device: str | None = None, progress: bool = False) -> dict:
+        """Score RUN/mesh/scene.ply and the semantic head; writes RUN/metrics.json. A map made
+        on estimated poses is scored after aligning its trajectory to the data's poses
+        (``out["alignment"]``), and refused when the data have none."""
         from panomap.eval.scene import evaluate_scene
+        from panomap.run.odometry import map_alignment
 
+        align = map_alignment(self)  # first: a map that cannot be aligned is never scored
         self.require_model()
         if not self.mesh_path.is_file():
             raise DataError(f"{self.mesh_path}: does not exist; run `panomap mesh {self.root}` "
@@ -155,7 +163,12 @@ class Run(RunFolder):
         cfg = eval_cfg if eval_cfg is not None else self.config.eval
         self.use_threads()
         out = evaluate_scene(self.scene_map(device), self.scene_model, self.mesh_path,
-                             self.ground_truth(gt), cfg)
+                             self.ground_truth(gt), cfg,
+                             gt_from_map=align["gt_from_map"] if align else None,
+                             progress=progress)
+        if align is not None:
+            out["alignment"] = {"how": align["how"], "trajectory_ate_rmse_m": align["ate_rmse_m"],
+                                "gt_from_map": align["gt_from_map"].tolist()}
         self.write_json(self.metrics, out)
         return out
 
