@@ -243,9 +243,10 @@ def _mesh_vertices(run: Path) -> int:
     return int(re.search(r"element vertex (\d+)", header).group(1))
 
 
-# Three training steps can leave a small scene's SDF without a zero crossing (the VLP-16 room of
-# 15k points; with the 32-wide default MLPs every sample here); ten give a mesh.
-SHORT_STEPS = ["--set", "train.iterations_per_keyframe=5", "--set", "train.final_iterations=5"]
+# A few training steps can leave a small scene's SDF without a zero crossing at all, depending on
+# the initial weights (the VLP-16 room of 15k points at 3 steps; the OS-0-32 frame at 10 once
+# the default MLPs changed width); 30 give every sample here a mesh with margin.
+SHORT_STEPS = ["--set", "train.iterations_per_keyframe=10", "--set", "train.final_iterations=20"]
 
 
 @pytest.mark.parametrize(("sample", "steps"), [
