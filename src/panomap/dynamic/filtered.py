@@ -3,16 +3,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
 from panomap.dynamic.freespace import FreeSpaceTest, moving_mask
-from panomap.io.base import Scan, ScanReader
+from panomap.io.base import Scan, WrappedScans
 
 
-class FreeSpaceFiltered(ScanReader):
+class FreeSpaceFiltered(WrappedScans):
     """``scans`` (posed) less the returns the free-space test finds moving; ``removed`` counts
     them per scan read. The scans of one window and their range images are kept, and scans are
     read in increasing order, so a capture that can only stream forward is read once."""
@@ -20,8 +19,8 @@ class FreeSpaceFiltered(ScanReader):
     name: ClassVar[str] = "free-space"
 
     def __init__(self, scans, test: FreeSpaceTest) -> None:
-        self.scans, self.test = scans, test
-        self.times = getattr(scans, "times", None)
+        super().__init__(scans)
+        self.test = test
         self.removed: dict[int, int] = {}
         # The scans of the last window and their range images: the next keyframe's window
         # overlaps it, and re-reading a scan behind a capture's stream would restart it.
@@ -33,16 +32,6 @@ class FreeSpaceFiltered(ScanReader):
     @property
     def poses(self) -> np.ndarray:
         return self.scans.poses
-
-    @property
-    def root(self) -> Path:
-        return self.scans.root
-
-    def num_labelled(self) -> int:
-        return self.scans.num_labelled()
-
-    def num_points(self, index: int) -> int:
-        return len(self[index])
 
     def __getitem__(self, index: int) -> Scan:
         i = self._checked_index(index)

@@ -110,6 +110,26 @@ class ScanReader:
         return self._root
 
 
+
+class WrappedScans(ScanReader):
+    """Another reader's scans, changed on the way (other poses, points taken out): its root,
+    its labels and its times pass through. Subclasses implement ``__len__`` and
+    ``__getitem__``."""
+
+    def __init__(self, scans) -> None:
+        self.scans = scans
+        self.times = getattr(scans, "times", None)
+
+    @property
+    def root(self) -> Path:
+        return self.scans.root
+
+    def num_labelled(self) -> int:
+        return self.scans.num_labelled()
+
+    def num_points(self, index: int) -> int:
+        return len(self[index])
+
 class NoPoses(DataError):
     """The data has no poses at all (not bad ones): ``info`` describes it anyway and points at
     ``--odometry kiss-icp``."""

@@ -5,16 +5,15 @@ or lacks) with the poses KISS-ICP estimated.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
 from panomap.errors import DataError
-from panomap.io.base import Scan, ScanReader
+from panomap.io.base import Scan, WrappedScans
 
 
-class PosedScans(ScanReader):
+class PosedScans(WrappedScans):
     """The first ``len(poses)`` of ``scans`` with ``poses`` (N, 4, 4): what the trainer maps."""
 
     name: ClassVar[str] = "odometry"
@@ -22,8 +21,8 @@ class PosedScans(ScanReader):
     def __init__(self, scans, poses: np.ndarray) -> None:
         if len(poses) > len(scans):
             raise DataError(f"{scans.root}: {len(poses)} poses for {len(scans)} scans.")
-        self.scans, self._poses = scans, np.asarray(poses, np.float64)
-        self.times = getattr(scans, "times", None)
+        super().__init__(scans)
+        self._poses = np.asarray(poses, np.float64)
 
     def __len__(self) -> int:
         return len(self._poses)
@@ -33,12 +32,3 @@ class PosedScans(ScanReader):
         scan.pose = self._poses[scan.index].copy()
         return scan
 
-    @property
-    def root(self) -> Path:
-        return self.scans.root
-
-    def num_labelled(self) -> int:
-        return self.scans.num_labelled()
-
-    def num_points(self, index: int) -> int:
-        return len(self[index])
