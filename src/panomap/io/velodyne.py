@@ -150,22 +150,24 @@ class VelodyneCapture(CaptureReader):
                     continue
                 result = decoder.decode(host_s, data)
                 if result is not None:
-                    yield self._rotation(*result)
+                    yield rotation(*result)
             result = decoder.finish()
             if result is not None:
-                yield self._rotation(*result)
+                yield rotation(*result)
         except (ValueError, RuntimeError, struct.error) as err:
             raise DataError(f"{self._root}: velodyne-decoder cannot read it ({err}).") from None
-
-    @staticmethod
-    def _rotation(stamp, points: np.ndarray) -> tuple[float, np.ndarray, float]:
-        return float(getattr(stamp, "device", stamp)), points, azimuth_share(points)
 
     def __getitem__(self, index: int) -> Scan:
         index = self._checked_index(index)
         cloud = self._frame(index, "rotation")
         return cloud_scan(cloud, index, self._poses[index], self._root,
                           f"{self._root} rotation {index}")
+
+
+def rotation(stamp, points: np.ndarray) -> tuple[float, np.ndarray, float]:
+    """One decoded rotation as a capture frame: (time s, velodyne-decoder's points, share of
+    the azimuth they cover); the stamp is velodyne-decoder's (its device time where it has one)."""
+    return float(getattr(stamp, "device", stamp)), points, azimuth_share(points)
 
 
 def cloud_scan(cloud: np.ndarray, index: int, pose: np.ndarray, root: Path, where: str) -> Scan:

@@ -18,7 +18,7 @@ from panomap.errors import DataError
 from panomap.io.base import CaptureReader, Scan
 from panomap.io.extras import require
 from panomap.io.sniff import VELODYNE_SCAN_TYPE, bag_types
-from panomap.io.velodyne import FIELDS, FRAME_OPTIONS, azimuth_share, cloud_scan, model_of
+from panomap.io.velodyne import FIELDS, FRAME_OPTIONS, cloud_scan, model_of, rotation
 
 # ROS 2 bags written before Iron carry no message definitions, and rosbags ships none for
 # velodyne_msgs: these are the driver's own .msg files.
@@ -107,7 +107,7 @@ class VelodyneBag(CaptureReader):
             except (ValueError, RuntimeError) as err:
                 raise DataError(f"{self._root} {self.topic}: velodyne-decoder cannot decode a "
                                 f"VelodyneScan ({err}).") from None
-            yield float(getattr(stamp, "device", stamp)), points, azimuth_share(points)
+            yield rotation(stamp, points)
 
     def __getitem__(self, index: int) -> Scan:
         index = self._checked_index(index)
