@@ -189,3 +189,13 @@ def tiled_config(path: Path, **sections) -> Path:
         cfg = with_overrides(cfg, "test", **sections)
     dump_config(cfg, path)
     return path
+
+
+def rigid(rotvec, t) -> np.ndarray:
+    """The 4x4 pose of rotation vector ``rotvec`` (rad) and translation ``t`` (m)."""
+    from scipy.spatial.transform import Rotation
+
+    m = np.eye(4)
+    m[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    m[:3, 3] = t
+    return m

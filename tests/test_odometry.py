@@ -11,8 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import yaml
-from helpers import QUICK
-from scipy.spatial.transform import Rotation
+from helpers import QUICK, rigid
 from typer.testing import CliRunner
 
 from panomap.cli import app, main
@@ -27,24 +26,17 @@ from panomap.run.odometry import read_trajectory
 from panomap.run.view import trajectory
 
 
-def _transform(rotvec, t) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
-    m[:3, 3] = t
-    return m
-
-
 def test_umeyama_and_ate_undo_a_rigid_motion():
     rng = np.random.default_rng(0)
-    gt = np.stack([_transform(rng.normal(size=3) * 0.1, [i, 0.3 * i ** 1.5, 0.1 * i])
+    gt = np.stack([rigid(rng.normal(size=3) * 0.1, [i, 0.3 * i ** 1.5, 0.1 * i])
                    for i in range(20)])
-    moved = _transform([0.1, -0.2, 0.7], [5.0, -3.0, 1.0]) @ gt
+    moved = rigid([0.1, -0.2, 0.7], [5.0, -3.0, 1.0]) @ gt
     align = umeyama_se3(moved[:, :3, 3], gt[:, :3, 3])
     np.testing.assert_allclose(align @ moved[0], gt[0], atol=1e-9)
     assert ate_rmse_m(moved, gt) < 1e-9
     # On a straight drive in 0.5 m steps, a 1 % scale error in the motion is a 1 % relative
     # translation error over 5 m and 1 % drift at the end.
-    line = np.stack([_transform([0, 0, 0], [0.5 * i, 0, 0]) for i in range(30)])
+    line = np.stack([rigid([0, 0, 0], [0.5 * i, 0, 0]) for i in range(30)])
     stretched = line.copy()
     stretched[:, :3, 3] *= 1.01
     err = pose_errors(stretched, line, lengths_m=(5.0,))

@@ -4,6 +4,7 @@ perturbed, is brought back by Gauss-Newton on the SDF at its points."""
 from __future__ import annotations
 
 import numpy as np
+from helpers import rigid
 from scipy.spatial.transform import Rotation
 
 from panomap.config import Config
@@ -32,18 +33,11 @@ def corridor_scan(pose: np.ndarray, rng, n: int = 4000) -> np.ndarray:
     return world @ inv[:3, :3].T + inv[:3, 3]
 
 
-def _pose(rotvec, t) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
-    m[:3, 3] = t
-    return m
-
-
 def test_a_perturbed_pose_is_brought_back_to_the_walls():
     rng = np.random.default_rng(0)
-    truth = _pose([0.0, 0.0, 0.3], [2.0, 0.5, 1.7])
+    truth = rigid([0.0, 0.0, 0.3], [2.0, 0.5, 1.7])
     pts = corridor_scan(truth, rng)
-    off = truth @ _pose(np.radians([0.5, -0.5, 1.0]), [0.15, -0.1, 0.05])
+    off = truth @ rigid(np.radians([0.5, -0.5, 1.0]), [0.15, -0.1, 0.05])
     refined, info = refine_pose(corridor_sdf, pts, off, iterations=8)
     assert np.linalg.norm(off[:3, 3] - truth[:3, 3]) > 0.15
     assert np.linalg.norm(refined[:3, 3] - truth[:3, 3]) < 0.005
@@ -57,12 +51,12 @@ def test_a_perturbed_pose_is_brought_back_to_the_walls():
 
 def test_refine_poses_takes_each_scan_with_its_pose():
     rng = np.random.default_rng(1)
-    truths = [_pose([0, 0, 0.1 * i], [2.0 * i - 4, 0.3, 1.7]) for i in range(3)]
+    truths = [rigid([0, 0, 0.1 * i], [2.0 * i - 4, 0.3, 1.7]) for i in range(3)]
     scans = []
     for i, t in enumerate(truths):
         pts = corridor_scan(t, rng, 2000).astype(np.float32)
         scans.append(Scan(i, pts, np.zeros(len(pts), np.float32), t))
-    noisy = np.stack([t @ _pose([0, 0, 0.01], [0.05, 0.03, 0.0]) for t in truths])  # in bounds
+    noisy = np.stack([t @ rigid([0, 0, 0.01], [0.05, 0.03, 0.0]) for t in truths])  # in bounds
     cfg = Config().odometry.model_copy(update={"refine_iterations": 8, "refine_max_range_m": 80.0})
     out = refine_poses(corridor_sdf, scans, noisy, cfg)
     for est, t in zip(out, truths, strict=True):
@@ -71,11 +65,11 @@ def test_refine_poses_takes_each_scan_with_its_pose():
 
 def test_a_refinement_that_moves_a_pose_far_or_fits_worse_is_refused():
     cfg = Config().odometry
-    pose = _pose([0, 0, 0], [1.0, 2.0, 0.0])
+    pose = rigid([0, 0, 0], [1.0, 2.0, 0.0])
     better = {"mean_abs_sdf_before_m": 0.05, "mean_abs_sdf_after_m": 0.01}
     worse = {"mean_abs_sdf_before_m": 0.05, "mean_abs_sdf_after_m": 0.06}
-    near = pose @ _pose([0, 0, np.radians(0.2)], [0.03, 0.0, 0.0])
+    near = pose @ rigid([0, 0, np.radians(0.2)], [0.03, 0.0, 0.0])
     assert accepted(pose, near, better, cfg)
     assert not accepted(pose, near, worse, cfg)
-    assert not accepted(pose, pose @ _pose([0, 0, 0], [0.3, 0, 0]), better, cfg)
-    assert not accepted(pose, pose @ _pose([0, 0, np.radians(3.0)], [0, 0, 0]), better, cfg)
+    assert not accepted(pose, pose @ rigid([0, 0, 0], [0.3, 0, 0]), better, cfg)
+    assert not accepted(pose, pose @ rigid([0, 0, np.radians(3.0)], [0, 0, 0]), better, cfg)
