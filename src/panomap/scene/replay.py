@@ -126,6 +126,17 @@ class ReplayMemory:
                 return q
         return 1
 
+    def thinned(self, voxel_m: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the points (xyz, label), one per ``voxel_m`` voxel (None: all of them),
+        a labelled point preferred in each voxel so that thinning does not lose colours."""
+        d = self.data
+        if voxel_m is None or len(d["xyz"]) == 0:
+            return d["xyz"].copy(), d["label"].copy()
+        order = np.argsort(d["label"] == 0, kind="stable")
+        _, first = np.unique(voxel_keys(d["xyz"][order], voxel_m), return_index=True)
+        keep = np.sort(order[first])
+        return d["xyz"][keep].copy(), d["label"][keep].copy()
+
     def state_dict(self) -> dict:
         # Only the points: the quota is recomputed from the config's per_voxel on every insert.
         return {**{k: v.copy() for k, v in self.data.items()}, "origins": self.origins.copy()}

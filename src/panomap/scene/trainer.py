@@ -19,7 +19,6 @@ import torch
 from panomap.config import Config
 from panomap.device import use_threads
 from panomap.io.base import Dataset
-from panomap.io.voxels import voxel_keys
 from panomap.scene.adam import FusedAdam
 from panomap.scene.checkpoint import (
     CHECKPOINT_NAME,
@@ -263,26 +262,19 @@ class Trainer:
     def export_points(self) -> tuple[np.ndarray, np.ndarray]:
         """The map points the query map keeps for the mesher's mask and nearest-label colours:
         the replay memory, thinned to one point per ``train.export_points_voxel_m``."""
-        d = self.memory.data
-        voxel = self.cfg.train.export_points_voxel_m
-        if voxel is None or len(d["xyz"]) == 0:
-            return d["xyz"].copy(), d["label"].copy()
-        # Prefer a labelled point in each voxel, so thinning does not lose colours.
-        order = np.argsort(d["label"] == 0, kind="stable")
-        _, first = np.unique(voxel_keys(d["xyz"][order], voxel), return_index=True)
-        keep = np.sort(order[first])
-        return d["xyz"][keep].copy(), d["label"][keep].copy()
+        return self.memory.thinned(self.cfg.train.export_points_voxel_m)
 
     def export(self) -> Path:
-        xyz, ids = self.export_points()
+        points = self.export_points()
         return save_scene_model(
             self.run_dir, self.model, self.cfg.model.model_dump(mode="json"),
-            self.norm.state_dict(), xyz, ids, self.summary(),
+            self.norm.state_dict(), *points, self.summary(points),
         )
 
-    def summary(self) -> dict:
+    def summary(self, points: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+        """The run's figures; ``points``: :meth:`export_points`, when the caller has them."""
         s = self.stats
-        xyz, ids = self.export_points()
+        xyz, ids = points if points is not None else self.export_points()
         weights = model_bytes(self.model, self.cfg.model.save_dtype)
         query = weights + int(xyz.nbytes + ids.nbytes)
         optim = _optimizer_bytes(self.opt)
