@@ -6,7 +6,8 @@ source, JSON); :mod:`panomap.run.stages` holds ``Run``, which adds the stages.
 
 from __future__ import annotations
 
-from panomap.run.folder import RESULTS, RunFolder, point_latest, timestamped_dir
+from panomap.run.folder import RESULTS, RunFolder
+from panomap.run.results import point_latest, timestamped_dir
 from panomap.run.stages import Run
 
 __all__ = ["RESULTS", "Run", "RunFolder", "point_latest", "timestamped_dir"]

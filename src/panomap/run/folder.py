@@ -35,6 +35,7 @@ from panomap.config import Config, dump_config, load_config
 from panomap.errors import DataError
 from panomap.io.atomic import atomic_write_text
 from panomap.io.swap import remove_leftovers
+from panomap.run.results import point_latest, timestamped_dir
 
 RESULTS = Path("results")
 # The keyword options a run.json may pass to a dataloader (panomap.commands.recording's), typed.
@@ -277,27 +278,3 @@ class RunFolder:
             raise DataError(f"{self.root}: has no {self.scene_model.name}; train it first with "
                             "`panomap map`.")
 
-
-def timestamped_dir(base: Path, prefix: str = "") -> Path:
-    """``base/<prefix><timestamp>``, created; two runs started in the same second get ``_2`` and
-    so on, never one shared folder."""
-    stamp = prefix + datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    base.mkdir(parents=True, exist_ok=True)
-    out, n = base / stamp, 1
-    while True:
-        try:
-            out.mkdir()
-            return out
-        except FileExistsError:
-            n += 1
-            out = base / f"{stamp}_{n}"
-
-
-def point_latest(run_dir: Path) -> None:
-    """Point ``results/latest`` (next to ``run_dir``) at it, in one step, so a reader never finds
-    the link missing."""
-    base = run_dir.parent
-    tmp = base / f".latest.{os.getpid()}"
-    tmp.unlink(missing_ok=True)
-    os.symlink(run_dir.name, tmp)
-    os.replace(tmp, base / "latest")
